@@ -53,13 +53,14 @@ from __future__ import annotations
 
 import enum
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
 
 from athena_ros.errors import ConvergenceError
+from athena_ros.model import kernel
 from athena_ros.model.config import BottomCondition, InitialState, Scenario, SectionKind
 from athena_ros.model.contact import ContactModel, build_contact_model
 from athena_ros.model.elements import (
@@ -69,15 +70,13 @@ from athena_ros.model.elements import (
     JarState,
     accelerator_linearisation,
     accelerator_mode,
-    jar_adjust,
-    jar_after_step,
     jar_linearisation,
     jar_position,
 )
 from athena_ros.model.mesh import Mesh, build_mesh
 from athena_ros.model.schemes import weights
 from athena_ros.model.timeline import profile_value
-from athena_ros.model.tridiag import solve_tridiagonal, stiffness_bands, tridiagonal_product
+from athena_ros.model.tridiag import solve_tridiagonal, stiffness_bands
 from athena_ros.model.well import WellPath, node_geometry
 
 FloatArray = NDArray[np.float64]
@@ -205,8 +204,16 @@ class Event:
 class Engine:
     """The string model of one scenario, stepped by the caller (``simulate`` or the live twin)."""
 
-    def __init__(self, scenario: Scenario) -> None:
+    def __init__(self, scenario: Scenario, *, fast_arithmetic: bool = False) -> None:
+        """Set the model of ``scenario`` up at t = 0.
+
+        ``fast_arithmetic``: step with the chunked tri-diagonal solve and
+        ``sqrt(a² + b²)`` for hypot (kernel.py "Arithmetic"): the same model to
+        rounding, several times faster on long strings, but not bit-identical
+        to the golden outputs (stick-slip runs diverge from them in detail).
+        """
         self.scenario = scenario
+        self._fast_arithmetic = fast_arithmetic
         self.mesh: Mesh = build_mesh(
             scenario.string,
             element_length=scenario.solver.element_length,
@@ -260,17 +267,22 @@ class Engine:
         )
         self.probe_nodes = self._probe_nodes()
         self.events: list[Event] = []
-        self.state = self._initial_state()
-        self.initial_u = self.state.u[0].copy()
-        self.initial_theta = self.state.theta[0].copy()
-        self.surface_origin = float(self.state.u[0][0])
+        self._weight_cache: dict[tuple[float, float, float], FloatArray] = {}
+        self._state_view: State | None = None
+        self._build_arrays()
+        initial = self._initial_state()
+        self._load_state(initial)
+        self.initial_u = initial.u[0].copy()
+        self.initial_theta = initial.theta[0].copy()
+        self.surface_origin = float(initial.u[0][0])
+        self._scalars[kernel.P_U0_BOTTOM] = self.initial_u_bottom
         self._last_dt = scenario.solver.dt
 
     # ------------------------------------------------------------------ set-up
 
     @property
     def time(self) -> float:
-        return self.state.time
+        return float(self._scalars[kernel.S_TIME])
 
     @property
     def node_md(self) -> FloatArray:
@@ -477,289 +489,258 @@ class Engine:
             tension[element] = k_mode * (u[element + 1] - u[element]) + r0
         return tension
 
+    # ------------------------------------------------------------------ the flat state
+
+    def _build_arrays(self) -> None:
+        """Allocate the kernel's arrays (kernel.py) and fill the model rows and parameters."""
+        mesh = self.mesh
+        n1 = mesh.n_nodes
+        nodes = np.zeros((kernel.ROWS, n1))
+        nodes[kernel.R_MASS] = mesh.node_mass
+        nodes[kernel.R_INERTIA] = mesh.node_inertia
+        nodes[kernel.R_GRAVITY] = self.gravity
+        nodes[kernel.R_DAMP_AX] = self.damping_axial
+        nodes[kernel.R_DAMP_TO] = self.damping_torsion
+        nodes[kernel.R_RADIUS] = mesh.node_radius
+        nodes[kernel.R_ACTIVE] = mesh.rotation_active
+        nodes[kernel.R_INACTIVE] = self.inactive_rotation
+        nodes[kernel.R_K_AX, :-1] = self.k_axial
+        nodes[kernel.R_K_TO, :-1] = self.k_torsion
+        bands = (
+            (kernel.R_KL_AX, self.axial_bands),
+            (kernel.R_KL_TO, self.torsion_bands),
+            (kernel.R_BL_AX, self.axial_damping_bands),
+            (kernel.R_BL_TO, self.torsion_damping_bands),
+        )
+        for row, (lower, diag, upper) in bands:
+            nodes[row], nodes[row + 1], nodes[row + 2] = lower, diag, upper
+        contact = self.contact
+        nodes[kernel.R_NODE_LEN] = contact.node_length
+        nodes[kernel.R_EI] = contact.bending_stiffness
+        nodes[kernel.R_CLEAR] = contact.clearance
+        nodes[kernel.R_F_S] = contact.sinusoidal_load
+        nodes[kernel.R_F_H] = contact.helical_load
+        nodes[kernel.R_TOOL] = contact.tool_bending_force
+        self._nodes = nodes
+        # One contact piece per node: (W·ĝ⊥, Δt̂).
+        self._pieces = np.ascontiguousarray(np.hstack([contact.gravity_normal_force, contact.delta_tangent]))
+        index = np.zeros(kernel.I_PIECES + n1 + 1, dtype=np.int64)
+        index[kernel.I_PIECES:] = np.arange(n1 + 1)
+        self._index = index
+
+        s = np.zeros(kernel.SCALARS)
+        scenario = self.scenario
+        bottom = scenario.bottom
+        stick = bottom.bit_stick
+        s[kernel.P_HOLD_AX] = self.hold_axial
+        s[kernel.P_HOLD_TO] = self.hold_torsion
+        s[kernel.P_MU_D] = self.mu_dynamic
+        s[kernel.P_MU_S] = self.mu_static
+        s[kernel.P_VSTICK] = self.sticking_velocity
+        s[kernel.P_FRICTION] = self.friction_on
+        s[kernel.P_LINEAR] = self.linear
+        s[kernel.P_ROTATION] = self.rotation
+        s[kernel.P_BETA] = self.beta > 0.0
+        spring = bottom.condition is BottomCondition.SPRING and bool(bottom.stiffness)
+        s[kernel.P_SPRING_K] = bottom.stiffness if spring and bottom.stiffness else 0.0
+        s[kernel.P_BIT_TORQUE] = bottom.bit_torque or 0.0
+        s[kernel.P_BIT_REF] = BIT_TORQUE_REFERENCE_SPEED
+        limit = scenario.surface.torque_limit
+        s[kernel.P_LIMIT] = limit if limit is not None else math.nan
+        s[kernel.P_STUCK_UNTIL] = bottom.condition is BottomCondition.STUCK_UNTIL
+        s[kernel.P_RELEASE] = bottom.release_force or 0.0
+        s[kernel.P_STICK_AT] = stick.at if stick is not None else math.nan
+        release = stick.release_at if stick is not None else None
+        s[kernel.P_STICK_RELEASE] = release if release is not None else math.nan
+        s[kernel.P_BOTTOM_STUCK] = bottom.condition in (BottomCondition.STUCK, BottomCondition.STUCK_UNTIL)
+        s[kernel.P_TOL] = scenario.solver.tolerance
+        s[kernel.P_MAXIT] = scenario.solver.max_iterations
+        s[kernel.P_JAR_E] = self.jar.element if self.jar is not None else -1
+        if self.jar is not None:
+            s[kernel.P_JAR_K] = self.jar.stiffness
+            s[kernel.P_JAR_STROKE] = self.jar.stroke
+            s[kernel.P_JAR_UP] = self.jar.up_release
+            s[kernel.P_JAR_DOWN] = self.jar.down_release
+        accel = self.accelerator_model
+        s[kernel.P_ACC_E] = accel.element if accel is not None else -1
+        if accel is not None:
+            s[kernel.P_ACC_KS] = accel.steel_stiffness
+            s[kernel.P_ACC_KA] = accel.spring_stiffness
+            s[kernel.P_ACC_STROKE] = accel.stroke
+        s[kernel.P_FAST] = self._fast_arithmetic
+        self._scalars = s
+
+    def _load_state(self, state: State) -> None:
+        """Write ``state`` into the flat arrays (the kernel's factorisation caches are invalidated)."""
+        nodes, s, index = self._nodes, self._scalars, self._index
+        index[kernel.I_RING_U:kernel.I_RING_U + kernel.RING] = np.arange(kernel.RING)
+        index[kernel.I_RING_T:kernel.I_RING_T + kernel.RING] = np.arange(kernel.RING)
+        nodes[kernel.R_U:kernel.R_U + 3] = state.u
+        nodes[kernel.R_T:kernel.R_T + 3] = state.theta
+        nodes[kernel.R_STICK_U] = state.stick_u
+        nodes[kernel.R_STICK_T] = state.stick_theta
+        nodes[kernel.R_DIR_AX] = state.slide_direction[:, 0]
+        nodes[kernel.R_DIR_TAN] = state.slide_direction[:, 1]
+        nodes[kernel.R_STUCK] = state.stuck
+        nodes[kernel.R_NORMAL] = state.normal_force
+        nodes[kernel.R_TENSION, :-1] = state.tension
+        nodes[kernel.R_TORQUE, :-1] = state.torque
+        for row in (kernel.R_FAX, kernel.R_FTO):
+            nodes[row:row + kernel.FACTOR_ROWS] = math.nan
+        s[kernel.S_TIME] = state.time
+        s[kernel.S_DT1], s[kernel.S_DT2] = state.dts
+        s[kernel.S_SURF_POS] = state.surface_position
+        s[kernel.S_SURF_ANG] = state.surface_angle
+        s[kernel.S_TD_LIMIT] = state.top_drive is TopDriveMode.TORQUE_LIMIT
+        s[kernel.S_TD_SIGN] = state.top_drive_sign
+        s[kernel.S_BOT_AX] = math.nan if state.bottom_axial_hold is None else state.bottom_axial_hold
+        s[kernel.S_BOT_ANG] = math.nan if state.bottom_angle_hold is None else state.bottom_angle_hold
+        jar = state.jar
+        s[kernel.S_JAR_STATE] = _JAR_CODES[jar.state]
+        s[kernel.S_JAR_DIR] = jar.direction
+        s[kernel.S_JAR_FREE] = jar.free
+        s[kernel.S_JAR_STOP] = jar.stop
+        s[kernel.S_ACCEL] = state.accelerator
+        s[kernel.S_HOOK] = state.hookload
+        s[kernel.S_SURF_TQ] = state.surface_torque
+        s[kernel.S_ITER] = state.iterations
+        s[kernel.S_CONV] = state.converged
+        self._state_view = None
+
+    def _rows(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """(u_j, u_{j−1}, θ_j, θ_{j−1}): views of the current history rows."""
+        nodes, index = self._nodes, self._index
+        ring_u, ring_t = kernel.I_RING_U, kernel.I_RING_T
+        return (
+            nodes[kernel.R_U + index[ring_u]],
+            nodes[kernel.R_U + index[ring_u + 1]],
+            nodes[kernel.R_T + index[ring_t]],
+            nodes[kernel.R_T + index[ring_t + 1]],
+        )
+
+    @property
+    def state(self) -> State:
+        """The state after the last step, as a :class:`State` (copies of the flat arrays, built on demand)."""
+        if self._state_view is None:
+            self._state_view = self._make_state()
+        return self._state_view
+
+    @state.setter
+    def state(self, state: State) -> None:
+        self._load_state(state)
+
+    def _make_state(self) -> State:
+        nodes, s, index = self._nodes, self._scalars, self._index
+        ring_u, ring_t = kernel.I_RING_U, kernel.I_RING_T
+        u = np.stack([nodes[kernel.R_U + index[ring_u + k]] for k in range(3)])
+        theta = np.stack([nodes[kernel.R_T + index[ring_t + k]] for k in range(3)])
+        bottom_axial = float(s[kernel.S_BOT_AX])
+        bottom_angle = float(s[kernel.S_BOT_ANG])
+        return State(
+            time=float(s[kernel.S_TIME]),
+            u=u,
+            theta=theta,
+            dts=(float(s[kernel.S_DT1]), float(s[kernel.S_DT2])),
+            surface_position=float(s[kernel.S_SURF_POS]),
+            surface_angle=float(s[kernel.S_SURF_ANG]),
+            top_drive=TopDriveMode.TORQUE_LIMIT if s[kernel.S_TD_LIMIT] else TopDriveMode.SPEED,
+            top_drive_sign=float(s[kernel.S_TD_SIGN]),
+            stuck=nodes[kernel.R_STUCK] != 0.0,
+            stick_u=nodes[kernel.R_STICK_U].copy(),
+            stick_theta=nodes[kernel.R_STICK_T].copy(),
+            slide_direction=np.stack([nodes[kernel.R_DIR_AX], nodes[kernel.R_DIR_TAN]], axis=1),
+            bottom_axial_hold=None if math.isnan(bottom_axial) else bottom_axial,
+            bottom_angle_hold=None if math.isnan(bottom_angle) else bottom_angle,
+            jar=JarCondition(
+                state=_JAR_STATES[int(s[kernel.S_JAR_STATE])],
+                direction=int(s[kernel.S_JAR_DIR]),
+                free=bool(s[kernel.S_JAR_FREE]),
+                stop=float(s[kernel.S_JAR_STOP]),
+            ),
+            accelerator=int(s[kernel.S_ACCEL]),
+            tension=nodes[kernel.R_TENSION, :-1].copy(),
+            torque=nodes[kernel.R_TORQUE, :-1].copy(),
+            normal_force=nodes[kernel.R_NORMAL].copy(),
+            hookload=float(s[kernel.S_HOOK]),
+            surface_torque=float(s[kernel.S_SURF_TQ]),
+            iterations=int(s[kernel.S_ITER]),
+            converged=bool(s[kernel.S_CONV]),
+        )
+
+    @property
+    def iterations(self) -> int:
+        """Iterations of the last step (cheaper than ``state.iterations``)."""
+        return int(self._scalars[kernel.S_ITER])
+
+    @property
+    def converged(self) -> bool:
+        """Whether the last step converged within the iteration cap."""
+        return bool(self._scalars[kernel.S_CONV])
+
     # ------------------------------------------------------------------ the step
 
+    def _weights(self, dt: float, dt1: float, dt2: float) -> FloatArray:
+        """(c₀…c₃, d₀…d₃) of the scheme for this step history, cached (a run uses few distinct histories)."""
+        key = (dt, dt1, dt2)
+        w = self._weight_cache.get(key)
+        if w is None:
+            if len(self._weight_cache) > _WEIGHT_CACHE_SIZE:
+                self._weight_cache.clear()
+            scheme = weights(self.scenario.solver.scheme, dt, dt1, dt2)
+            w = np.ascontiguousarray(np.concatenate([scheme.acceleration, scheme.velocity]))
+            self._weight_cache[key] = w
+        return w
+
     def step(self, dt: float, command: SurfaceCommand) -> None:
-        """Advance the model by ``dt`` (s) under ``command``; see the module docstring."""
+        """Advance the model by ``dt`` (s) under ``command`` (kernel.step; see the module docstring).
+
+        On :class:`ConvergenceError` (a non-finite solution) the engine's state is
+        left part-way through the step: build a new engine to go on.
+        """
         if not (dt > 0.0 and math.isfinite(dt)):
             raise ValueError(f"time step must be positive and finite, got {dt!r}")
-        self.state = self._step(self.state, dt, command)
-        self._last_dt = dt
-
-    def _step(self, s: State, dt: float, command: SurfaceCommand) -> State:
-        mesh = self.mesh
-        solver = self.scenario.solver
-        bottom = self.scenario.bottom
-        t = s.time + dt
-        w = weights(solver.scheme, dt, s.dts[0], s.dts[1])
-        c, d = w.acceleration, w.velocity
-        u1, u2, u3 = s.u
-        th1, th2, th3 = s.theta
-        hist_a_u = c[1] * u1 + c[2] * u2 + c[3] * u3
-        hist_v_u = d[1] * u1 + d[2] * u2 + d[3] * u3
-        hist_a_t = c[1] * th1 + c[2] * th2 + c[3] * th3
-        hist_v_t = d[1] * th1 + d[2] * th2 + d[3] * th3
-
-        # Surface axial target (model.md §5).
+        s = self._scalars
         if command.position is not None:
             surface_position = self.surface_origin + command.position
         elif command.velocity is not None:
-            surface_position = s.surface_position + command.velocity * dt
+            surface_position = float(s[kernel.S_SURF_POS]) + command.velocity * dt
         else:
-            surface_position = s.surface_position
-        rotary_command = command.rotary_speed if command.rotary_speed is not None else 0.0
-        surface_angle = s.surface_angle + rotary_command * dt
-        top_drive = s.top_drive
-        top_drive_sign = s.top_drive_sign
+            surface_position = float(s[kernel.S_SURF_POS])
+        rotary = command.rotary_speed if command.rotary_speed is not None else 0.0
+        w = self._weights(dt, float(s[kernel.S_DT1]), float(s[kernel.S_DT2]))
+        bad = kernel.step(self._nodes, self._pieces, self._index, s, w, dt, surface_position, rotary)
+        self._state_view = None
+        self._last_dt = dt
+        if s[kernel.S_NEV]:
+            self._collect_events()
+        if bad:
+            node = int(s[kernel.S_BAD_NODE])
+            t = float(s[kernel.S_TIME]) + dt
+            raise ConvergenceError(
+                f"the solution diverged at t = {t:.6g} s, node {node} (md {self.mesh.node_md[node]:.1f} m): "
+                "try a smaller dt or element length"
+            )
+
+    def _collect_events(self) -> None:
+        s = self._scalars
         limit = self.scenario.surface.torque_limit
-
-        # Bottom holds and bit stick (model.md §5).
-        bottom_axial = s.bottom_axial_hold
-        bottom_angle = s.bottom_angle_hold
-        stick = bottom.bit_stick
-        if stick is not None:
-            if stick.at <= t and (stick.release_at is None or t < stick.release_at):
-                if bottom_angle is None:
-                    bottom_angle = float(th1[-1])
-                    self.events.append(Event(time=t, kind="bit_stick", detail="bit stops rotating"))
-            elif stick.release_at is not None and t >= stick.release_at and bottom_angle is not None \
-                    and bottom.condition not in (BottomCondition.STUCK, BottomCondition.STUCK_UNTIL):
-                bottom_angle = None
-                self.events.append(Event(time=t, kind="bit_release", detail="bit turns free"))
-
-        # Static matrix parts (per step): K + c0·M + d0·B.
-        m = mesh.node_mass
-        lower, diag, upper = self.axial_bands
-        a_diag = diag + c[0] * m + d[0] * self.damping_axial
-        a_lower, a_upper = lower, upper
-        rhs_u = self.gravity - m * hist_a_u - self.damping_axial * hist_v_u
-        if self.beta > 0.0:
-            b_lower, b_diag, b_upper = self.axial_damping_bands
-            a_diag = a_diag + d[0] * b_diag
-            a_lower = lower + d[0] * b_lower
-            a_upper = upper + d[0] * b_upper
-            rhs_u = rhs_u - tridiagonal_product(b_lower, b_diag, b_upper, hist_v_u)
-        if bottom.condition is BottomCondition.SPRING and bottom.stiffness:
-            a_diag = a_diag.copy()
-            a_diag[-1] += bottom.stiffness
-            rhs_u = rhs_u.copy()
-            rhs_u[-1] += bottom.stiffness * self.initial_u_bottom
-
-        if self.rotation:
-            j = mesh.node_inertia
-            r_lower, r_diag, r_upper = self.torsion_bands
-            t_diag = r_diag + c[0] * j + d[0] * self.damping_torsion + self.inactive_rotation
-            t_lower, t_upper = r_lower, r_upper
-            rhs_t = -j * hist_a_t - self.damping_torsion * hist_v_t
-            if self.beta > 0.0:
-                bt_lower, bt_diag, bt_upper = self.torsion_damping_bands
-                t_diag = t_diag + d[0] * bt_diag
-                t_lower = r_lower + d[0] * bt_lower
-                t_upper = r_upper + d[0] * bt_upper
-                rhs_t = rhs_t - tridiagonal_product(bt_lower, bt_diag, bt_upper, hist_v_t)
-            bit_torque = bottom.bit_torque or 0.0
-            omega_bottom = (th1[-1] - th2[-1]) / s.dts[0]
-            bit_damping = bit_torque / max(abs(omega_bottom), BIT_TORQUE_REFERENCE_SPEED) if bit_torque else 0.0
-
-        stuck = s.stuck.copy()
-        stick_u = s.stick_u.copy()
-        stick_theta = s.stick_theta.copy()
-        direction = s.slide_direction.copy()
-        stuck_now = np.zeros_like(stuck)  # stuck during this step: may not slip again in it
-        jar = s.jar
-        accel = s.accelerator
-        node_tension = _node_values(s.tension)
-        normal = s.normal_force
-        radius = mesh.node_radius
-        active = mesh.rotation_active
-        u = u1.copy()
-        theta = th1.copy()
-        converged = False
-        iterations = 0
-        tol = solver.tolerance
-        for iterations in range(1, solver.max_iterations + 1):  # noqa: B007 (reported after the loop)
-            if self.friction_on:
-                normal = self.contact.normal_force(node_tension)
-            friction = self.mu_dynamic * normal
-            sliding = ~stuck
-            # Axial system.
-            lo, di, up, r_special = self._assemble_special(a_lower, a_diag, a_upper, jar, accel)
-            rhs = rhs_u + r_special
-            if self.friction_on:
-                rhs = rhs - np.where(sliding, friction * direction[:, 0], 0.0)
-            di = di.copy()
-            holds = stuck.astype(float) * self.hold_axial
-            holds[0] = self.hold_axial
-            targets = np.where(stuck, stick_u, 0.0)
-            targets[0] = surface_position
-            if bottom_axial is not None:
-                holds[-1] = self.hold_axial
-                targets[-1] = bottom_axial
-            di += holds
-            rhs = rhs + holds * targets
-            u_new = solve_tridiagonal(lo, di, up, rhs)
-
-            # Torsional system.
-            if self.rotation:
-                di_t = t_diag.copy()
-                rhs_rot = rhs_t.copy()
-                if self.friction_on:
-                    rhs_rot -= np.where(sliding, friction * radius * direction[:, 1], 0.0)
-                holds_t = (stuck & active).astype(float) * self.hold_torsion
-                targets_t = np.where(stuck, stick_theta, 0.0)
-                if top_drive is TopDriveMode.SPEED:
-                    holds_t[0] = self.hold_torsion
-                    targets_t[0] = surface_angle
-                else:
-                    rhs_rot[0] += top_drive_sign * (limit or 0.0)
-                if bottom_angle is not None:
-                    holds_t[-1] = self.hold_torsion
-                    targets_t[-1] = bottom_angle
-                else:
-                    di_t[-1] += d[0] * bit_damping
-                    rhs_rot[-1] -= bit_damping * hist_v_t[-1]
-                di_t += holds_t
-                rhs_rot += holds_t * targets_t
-                theta_new = solve_tridiagonal(t_lower, di_t, t_upper, rhs_rot * active)
+        for k in range(int(s[kernel.S_NEV])):
+            code, time, value = (float(x) for x in s[kernel.S_EVENTS + 3 * k:kernel.S_EVENTS + 3 * k + 3])
+            code_int = int(code)
+            if code_int == kernel.EV_BIT_STICK:
+                event = Event(time=time, kind="bit_stick", detail="bit stops rotating")
+            elif code_int == kernel.EV_BIT_RELEASE:
+                event = Event(time=time, kind="bit_release", detail="bit turns free")
+            elif code_int == kernel.EV_TORQUE_LIMIT:
+                event = Event(time=time, kind="torque_limit", detail=f"surface torque reached {limit or 0.0:.0f} N·m")
+            elif code_int == kernel.EV_BOTTOM_RELEASE:
+                event = Event(time=time, kind="bottom_release", detail=f"bottom broke free at {value:.0f} N")
+            elif code_int == kernel.EV_SPEED_CONTROL:
+                event = Event(time=time, kind="speed_control", detail="top drive back to speed control")
             else:
-                theta_new = theta
-
-            change = float(np.max(np.abs(u_new - u)))
-            if self.rotation:
-                change = max(change, float(np.max(np.abs(theta_new - theta))))
-            u, theta = u_new, theta_new
-            tension = self._element_tension(u, jar, accel)
-            node_tension = _node_values(tension)
-            torque = self.k_torsion * (theta[:-1] - theta[1:])
-            if not np.all(np.isfinite(u)) or not np.all(np.isfinite(theta)):
-                bad = int(np.argmax(~np.isfinite(u) | ~np.isfinite(theta)))
-                raise ConvergenceError(
-                    f"the solution diverged at t = {t:.6g} s, node {bad} (md {mesh.node_md[bad]:.1f} m): "
-                    "try a smaller dt or element length"
-                )
-
-            changed = False
-            # Jar and accelerator modes must fit the new extensions.
-            if self.jar is not None and jar.state is not JarState.NONE:
-                e = self.jar.element
-                adjusted = jar_adjust(self.jar, jar, float(u[e + 1] - u[e]))
-                if adjusted != jar:
-                    jar, changed = adjusted, True
-            if self.accelerator_model is not None:
-                e = self.accelerator_model.element
-                mode = accelerator_mode(self.accelerator_model, float(u[e + 1] - u[e]))
-                if mode != accel:
-                    accel, changed = mode, True
-            # Top-drive torque limit (model.md §5).
-            if self.rotation and limit is not None and top_drive is TopDriveMode.SPEED and abs(torque[0]) > limit:
-                top_drive = TopDriveMode.TORQUE_LIMIT
-                top_drive_sign = 1.0 if torque[0] > 0 else -1.0
-                changed = True
-                self.events.append(Event(time=t, kind="torque_limit", detail=f"surface torque reached {limit:.0f} N·m"))
-            # Stuck-until bottom breaks free.
-            if bottom.condition is BottomCondition.STUCK_UNTIL and bottom_axial is not None:
-                reaction = self.hold_axial * (bottom_axial - u[-1])
-                if abs(reaction) > (bottom.release_force or 0.0):
-                    bottom_axial = None
-                    bottom_angle = None if stick is None else bottom_angle
-                    changed = True
-                    self.events.append(Event(time=t, kind="bottom_release", detail=f"bottom broke free at {abs(reaction):.0f} N"))
-            # Stick-slip (model.md §4).
-            if self.friction_on:
-                v = (u - u1) / dt
-                vt = (theta - th1) / dt * radius * active
-                along = v * direction[:, 0] + vt * direction[:, 1]
-                reversed_ = sliding & (along < 0.0) & (normal > 0.0) & (np.abs(direction).sum(axis=1) > 0)
-                reversed_[0] = False
-                if np.any(reversed_):
-                    stuck |= reversed_
-                    stuck_now |= reversed_
-                    stick_u = np.where(reversed_, u1, stick_u)
-                    stick_theta = np.where(reversed_, th1, stick_theta)
-                    changed = True
-                if np.any(stuck & ~stuck_now):
-                    h_ax = self.hold_axial * (stick_u - u)
-                    h_rot = self.hold_torsion * (stick_theta - theta) * active
-                    h_tan = np.divide(h_rot, radius, out=np.zeros_like(h_rot), where=radius > 0)
-                    load = np.hypot(h_ax, h_tan)
-                    slip = stuck & ~stuck_now & (load > self.mu_static * normal)
-                    slip[0] = False
-                    if np.any(slip):
-                        stuck &= ~slip
-                        safe = np.where(load > 0, load, 1.0)
-                        direction[slip, 0] = -h_ax[slip] / safe[slip]
-                        direction[slip, 1] = -h_tan[slip] / safe[slip]
-                        changed = True
-            if not changed and (change < tol or self.linear):
-                converged = True
-                break
-        else:
-            converged = False
-
-        # The surface reactions (what the hook and the top drive carry), before any re-anchoring.
-        hookload = self.hold_axial * (u[0] - surface_position)
-        if not (self.rotation and mesh.rotation_active[0]):
-            surface_torque = 0.0
-        elif top_drive is TopDriveMode.TORQUE_LIMIT:
-            surface_torque = top_drive_sign * (limit or 0.0)
-        else:
-            surface_torque = self.hold_torsion * (surface_angle - theta[0])
-
-        # Events after the converged step.
-        if self.jar is not None and jar.state is not JarState.NONE:
-            e = self.jar.element
-            before = jar.state
-            jar = jar_after_step(self.jar, jar, float(tension[e]))
-            if jar.state is not before:
-                self.events.append(Event(time=t, kind=f"jar_{jar.state.value}", detail=f"jar force {tension[e]:.0f} N"))
-        if self.rotation and top_drive is TopDriveMode.TORQUE_LIMIT:
-            omega0 = (theta[0] - th1[0]) / dt
-            if (rotary_command - omega0) * top_drive_sign <= 0.0:
-                top_drive = TopDriveMode.SPEED
-                surface_angle = float(theta[0])
-                self.events.append(Event(time=t, kind="speed_control", detail="top drive back to speed control"))
-        if self.rotation and top_drive is TopDriveMode.TORQUE_LIMIT:
-            surface_angle = float(theta[0])
-        if self.friction_on:
-            v = (u - u1) / dt
-            vt = (theta - th1) / dt * radius * active
-            speed = np.hypot(v, vt)
-            moving = ~stuck & (speed > 0)
-            direction[moving, 0] = v[moving] / speed[moving]
-            direction[moving, 1] = vt[moving] / speed[moving]
-            if self.sticking_velocity > 0:
-                sticks = ~stuck & (speed < self.sticking_velocity) & (normal > 0.0)
-                sticks[0] = False
-                stuck |= sticks
-                stick_u = np.where(sticks, u, stick_u)
-                stick_theta = np.where(sticks, theta, stick_theta)
-
-        return replace(
-            s,
-            time=t,
-            hookload=hookload,
-            surface_torque=surface_torque,
-            u=np.stack([u, u1, u2]),
-            theta=np.stack([theta, th1, th2]),
-            dts=(dt, s.dts[0]),
-            surface_position=surface_position,
-            surface_angle=surface_angle,
-            top_drive=top_drive,
-            top_drive_sign=top_drive_sign,
-            stuck=stuck,
-            stick_u=stick_u,
-            stick_theta=stick_theta,
-            slide_direction=direction,
-            bottom_axial_hold=bottom_axial,
-            bottom_angle_hold=bottom_angle,
-            jar=jar,
-            accelerator=accel,
-            tension=tension,
-            torque=torque,
-            normal_force=normal,
-            iterations=iterations,
-            converged=converged,
-        )
+                state = _JAR_STATES[code_int - kernel.EV_JAR]
+                event = Event(time=time, kind=f"jar_{state.value}", detail=f"jar force {value:.0f} N")
+            self.events.append(event)
 
     @property
     def initial_u_bottom(self) -> float:
@@ -768,44 +749,53 @@ class Engine:
     # ------------------------------------------------------------------ outputs
 
     def snapshot(self) -> Snapshot:
-        s = self.state
+        nodes, s = self._nodes, self._scalars
         mesh = self.mesh
-        tension = _node_values(s.tension)
-        torque = _node_values(s.torque)
-        dt = s.dts[0]
-        velocity = (s.u[0] - s.u[1]) / dt
-        rotary = (s.theta[0] - s.theta[1]) / dt
-        i_t = int(np.argmax(s.tension))
-        i_q = int(np.argmax(np.abs(s.torque)))
+        u, u_prev, theta, theta_prev = self._rows()
+        element_tension = nodes[kernel.R_TENSION, :-1]
+        element_torque = nodes[kernel.R_TORQUE, :-1]
+        tension = _node_values(element_tension)
+        torque = _node_values(element_torque)
+        dt = float(s[kernel.S_DT1])
+        i_t = int(np.argmax(element_tension))
+        i_q = int(np.argmax(np.abs(element_torque)))
         element_md = mesh.element_md
         jar_force = 0.0
         jar_pos = 0.0
+        jar_state = _JAR_STATES[int(s[kernel.S_JAR_STATE])]
         if self.jar is not None:
             e = self.jar.element
-            jar_force = float(s.tension[e])
-            jar_pos = jar_position(self.jar, s.jar, float(s.u[0][e + 1] - s.u[0][e]))
+            jar_force = float(element_tension[e])
+            condition = JarCondition(
+                state=jar_state,
+                direction=int(s[kernel.S_JAR_DIR]),
+                free=bool(s[kernel.S_JAR_FREE]),
+                stop=float(s[kernel.S_JAR_STOP]),
+            )
+            jar_pos = jar_position(self.jar, condition, float(u[e + 1] - u[e]))
+        stuck = nodes[kernel.R_STUCK] != 0.0
         return Snapshot(
-            time=s.time,
-            hookload=s.hookload,
-            surface_torque=s.surface_torque,
+            time=float(s[kernel.S_TIME]),
+            hookload=float(s[kernel.S_HOOK]),
+            surface_torque=float(s[kernel.S_SURF_TQ]),
             tension=tension,
             torque=torque,
-            displacement=s.u[0] - self.initial_u,
-            velocity=velocity,
-            rotary_speed=rotary,
-            normal_force=s.normal_force.copy(),
-            stuck=s.stuck.copy(),
-            jar_state=s.jar.state.value,
+            displacement=u - self.initial_u,
+            velocity=(u - u_prev) / dt,
+            rotary_speed=(theta - theta_prev) / dt,
+            normal_force=nodes[kernel.R_NORMAL].copy(),
+            stuck=stuck,
+            jar_state=jar_state.value,
             jar_force=jar_force,
             jar_position=jar_pos,
-            max_tension=float(s.tension[i_t]),
+            max_tension=float(element_tension[i_t]),
             max_tension_md=float(element_md[i_t]),
-            max_torque=float(s.torque[i_q]),
+            max_torque=float(element_torque[i_q]),
             max_torque_md=float(element_md[i_q]),
-            stuck_nodes=int(np.count_nonzero(s.stuck)),
-            iterations=s.iterations,
-            converged=s.converged,
-            top_drive_mode=s.top_drive.value,
+            stuck_nodes=int(np.count_nonzero(stuck)),
+            iterations=int(s[kernel.S_ITER]),
+            converged=bool(s[kernel.S_CONV]),
+            top_drive_mode=(TopDriveMode.TORQUE_LIMIT if s[kernel.S_TD_LIMIT] else TopDriveMode.SPEED).value,
             buckling=self.contact.buckling_state(tension),
             probe_nodes=self.probe_nodes,
         )
@@ -814,3 +804,15 @@ class Engine:
 def _node_values(element_values: FloatArray) -> FloatArray:
     """Per-node value = the element above the node (node 0: element 0)."""
     return np.concatenate([element_values[:1], element_values])
+
+
+_JAR_CODES = {
+    JarState.NONE: kernel.JAR_NONE,
+    JarState.LATCHED: kernel.JAR_LATCHED,
+    JarState.FIRING: kernel.JAR_FIRING,
+    JarState.OPEN: kernel.JAR_OPEN,
+    JarState.CLOSED: kernel.JAR_CLOSED,
+}
+_JAR_STATES = {code: state for state, code in _JAR_CODES.items()}
+#: Distinct (dt, dt₁, dt₂) step histories whose scheme weights are kept.
+_WEIGHT_CACHE_SIZE = 64
