@@ -14,15 +14,34 @@ Cases:
   torsional solves, combined sliding velocity).
 
 The per-step cost should grow linearly with the element count (O(n) per
-iteration); the table's last column shows the cost per element.
+iteration); the table's last column shows the cost per element.  Each row is
+the best of ``--repeats`` timings (the machine may be shared), for the
+default ``exact`` arithmetic and the ``fast`` one (kernel.py "Arithmetic").
+
+After the table: the same lumped-mass pickup integrated by
+``scipy.integrate.solve_ivp`` beside the engine (wall time and the error of the
+surface tension plateau against the analytic wave step ΔF = m'·V·C), the RSS
+growth over an hour of simulated time, the first-call compile time (fresh
+process, empty numba cache), the first step with the cache warm, the cold start
+of ``athena simulate`` on a small example, and the peak memory.  ``--json``
+prints all of it as one object.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
+import os
+import resource
+import subprocess
+import sys
+import tempfile
 import time
 from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
 
 from athena_ros.model import si
 from athena_ros.model.config import (
@@ -89,43 +108,225 @@ CASES = {
 }
 
 
-def measure(case: str, elements: int, steps: int) -> dict[str, float]:
+#: The cable of ``pickup``: mass per length (kg/m) and axial stiffness EA (N), for the analytic wave step.
+_CABLE_MASS = 0.321 * si.POUND_FORCE / si.FOOT / si.STANDARD_GRAVITY
+_CABLE_EA = 1.0 / (0.770 / (1000 * si.POUND_FORCE * 1000))
+_PICKUP_SPEED = 300 * si.FOOT / si.MINUTE
+
+
+def measure(case: str, elements: int, steps: int, *, repeats: int = 3, fast: bool = False) -> dict[str, float]:
+    """Best of ``repeats`` timings of ``steps`` engine steps (after a warm-up), one core."""
     scenario, command = CASES[case](elements)
-    engine = Engine(scenario)
+    engine = Engine(scenario, fast_arithmetic=fast)
     dt = scenario.solver.dt
     for _ in range(5):  # JIT warm-up and start transient
         engine.step(dt, command)
-    iterations = 0
-    start = time.perf_counter()
-    for _ in range(steps):
-        engine.step(dt, command)
-        iterations += engine.state.iterations
-    wall = time.perf_counter() - start
-    per_step = wall / steps
+    best = math.inf
+    iterations = 0.0
+    for _ in range(repeats):
+        total = 0
+        start = time.perf_counter()
+        for _ in range(steps):
+            engine.step(dt, command)
+            total += engine.iterations
+        wall = time.perf_counter() - start
+        if wall < best:
+            best, iterations = wall, total / steps
+    per_step = best / steps
     return {
         "elements": float(engine.mesh.n_elements),
         "per_step_us": 1e6 * per_step,
-        "iterations": iterations / steps,
+        "iterations": iterations,
         "rtf": dt / per_step,
         "per_element_ns": 1e9 * per_step / engine.mesh.n_elements,
     }
+
+
+def _plateau_error(time_s: list[float] | object, rise: object, travel: float) -> float:
+    """Relative error of the mean surface-tension rise over (0.25, 0.75)·L/C against ΔF = m'·V·C."""
+    t = np.asarray(time_s)
+    r = np.asarray(rise)
+    window = (t > 0.25 * travel) & (t < 0.75 * travel)
+    expected = _CABLE_MASS * _PICKUP_SPEED * math.sqrt(_CABLE_EA / _CABLE_MASS)
+    return float(abs(np.mean(r[window]) - expected) / expected)
+
+
+def compare_solve_ivp(elements: int) -> dict[str, float]:
+    """The ``pickup`` wave step by the engine and by ``scipy.integrate.solve_ivp`` on the same lumped masses.
+
+    The solve_ivp model is what a user would write otherwise: the lumped-mass
+    chain ``m_i·ü_i = k_{i−1}(u_{i−1} − u_i) + k_i(u_{i+1} − u_i)`` about the
+    static state, node 0 moved up at V from t = 0, integrated by RK45
+    (rtol 1e-6) over 0.8·L/C.  Both report wall seconds per simulated second
+    and the error of the surface tension plateau against ΔF = m'·V·C.
+    """
+    from scipy.integrate import solve_ivp
+
+    scenario, command = _pickup(elements)
+    engine = Engine(scenario)
+    mesh = engine.mesh
+    travel = _DEPTH / math.sqrt(_CABLE_EA / _CABLE_MASS)
+    duration = 0.8 * travel
+    dt = scenario.solver.dt
+    steps = int(round(duration / dt))
+    hook0 = engine.hookload
+    times, rise = [], []
+    start = time.perf_counter()
+    for _ in range(steps):
+        engine.step(dt, command)
+        times.append(engine.time)
+        rise.append(engine.hookload)
+    engine_wall = time.perf_counter() - start
+    engine_error = _plateau_error(times, np.asarray(rise) - hook0, travel)
+
+    k = mesh.axial_stiffness
+    m = mesh.node_mass
+    n1 = mesh.n_nodes
+    velocity = command.velocity or 0.0
+
+    def rhs(t: float, y: object) -> object:
+        state = np.asarray(y)
+        u = np.empty(n1)
+        u[0] = velocity * t
+        u[1:] = state[: n1 - 1]
+        v = state[n1 - 1:]
+        stretch = k * (u[1:] - u[:-1])
+        force = np.zeros(n1)
+        force[:-1] += stretch
+        force[1:] -= stretch
+        return np.concatenate([v, force[1:] / m[1:]])
+
+    t_eval = np.linspace(0.0, duration, steps + 1)
+    start = time.perf_counter()
+    solution = solve_ivp(rhs, (0.0, duration), np.zeros(2 * (n1 - 1)), t_eval=t_eval, rtol=1e-6, atol=1e-9)
+    ivp_wall = time.perf_counter() - start
+    surface = k[0] * (solution.y[0] - velocity * solution.t)
+    ivp_error = _plateau_error(solution.t, surface, travel)
+    return {
+        "elements": float(mesh.n_elements),
+        "engine_wall_per_s": engine_wall / duration,
+        "engine_error": engine_error,
+        "solve_ivp_wall_per_s": ivp_wall / duration,
+        "solve_ivp_error": ivp_error,
+        "solve_ivp_evaluations": float(solution.nfev),
+    }
+
+
+def _subprocess_seconds(code: str, env: dict[str, str] | None = None) -> float:
+    """Wall time of ``python -c code`` as the code itself reports it (its last output line)."""
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600, env=env)
+    if done.returncode != 0:
+        return math.nan
+    return float(done.stdout.strip().splitlines()[-1])
+
+
+_FIRST_STEP = (
+    "import time; t = time.perf_counter()\n"
+    "from athena_ros.bench import CASES\nfrom athena_ros.model.engine import Engine\n"
+    "scenario, command = CASES['rotating'](20); engine = Engine(scenario); engine.step(1e-3, command)\n"
+    "print(time.perf_counter() - t)\n"
+)
+
+
+def startup_times() -> dict[str, float]:
+    """First-call cost in fresh processes: compile (empty numba cache), load (warm cache), and the
+    cold start of ``athena simulate`` on a small example (cache warm), wall seconds."""
+    with tempfile.TemporaryDirectory() as cache, tempfile.TemporaryDirectory() as out:
+        env = dict(os.environ, NUMBA_CACHE_DIR=cache)
+        compile_s = _subprocess_seconds(_FIRST_STEP, env)
+        warm_s = _subprocess_seconds(_FIRST_STEP)
+        example = Path(__file__).resolve().parents[1] / "test" / "data" / "bags" / "scenarios" / "cable_pickup.yaml"
+        start = time.perf_counter()
+        done = subprocess.run(
+            [sys.executable, "-m", "athena_ros.cli", "simulate", str(example), "--out", out, "--no-plots", "--quiet"],
+            capture_output=True, text=True, timeout=600,
+        )
+        simulate_s = time.perf_counter() - start if done.returncode == 0 else math.nan
+    return {"compile_s": compile_s, "first_step_warm_cache_s": warm_s, "simulate_cold_start_s": simulate_s}
+
+
+def memory_growth(hours: float) -> dict[str, float]:
+    """RSS growth (MB) over ``hours`` of simulated time of ``rotating`` at 100 elements, dt 1 ms."""
+    scenario, command = CASES["rotating"](100)
+    engine = Engine(scenario)
+    for _ in range(1000):
+        engine.step(1e-3, command)
+    before = _rss_mb()
+    for _ in range(int(round(hours * 3.6e6))):
+        engine.step(1e-3, command)
+    return {"hours": hours, "rss_growth_mb": _rss_mb() - before}
+
+
+def _rss_mb() -> float:
+    with open("/proc/self/statm") as statm:
+        return int(statm.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+
+def _peak_rss_mb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="athena bench", description=__doc__.splitlines()[0])
     parser.add_argument("--case", choices=sorted(CASES), action="append", help="case(s) to run (default: all)")
     parser.add_argument("--elements", default="100,1000,10000", help="comma-separated element counts")
-    parser.add_argument("--steps", type=int, default=0, help="timed steps per run (default: ~2 s of work each)")
+    parser.add_argument("--steps", type=int, default=0, help="timed steps per repeat (default: ~1 s of work)")
+    parser.add_argument("--repeats", type=int, default=5, help="repeats per row; the best is reported")
+    parser.add_argument("--ivp-elements", type=int, default=100, help="mesh of the solve_ivp comparison")
+    parser.add_argument("--memory-hours", type=float, default=1.0, help="simulated hours of the RSS check (0: skip)")
+    parser.add_argument("--quick", action="store_true", help="skip the fresh-process start-up timings")
+    parser.add_argument("--json", action="store_true", help="print one JSON object instead of tables")
     args = parser.parse_args(argv)
     cases = args.case or list(CASES)
     counts = [int(c) for c in args.elements.split(",") if c]
-    print(f"{'case':<10}{'elements':>9}{'steps':>8}{'µs/step':>10}{'iter/step':>10}{'RTF@1ms':>9}{'ns/elem':>9}")
+    report: dict[str, object] = {"rows": []}
+    rows: list[dict[str, object]] = []
+    if not args.json:
+        print(f"{'case':<10}{'arith':>6}{'elements':>9}{'steps':>8}{'µs/step':>10}{'iter/step':>10}"
+              f"{'RTF@1ms':>10}{'ns/elem':>9}")
     for case in cases:
         for n in counts:
-            steps = args.steps or max(20, int(2000 * 100 / n))
-            row = measure(case, n, steps)
-            print(
-                f"{case:<10}{int(row['elements']):>9}{steps:>8}{row['per_step_us']:>10.1f}"
-                f"{row['iterations']:>10.2f}{row['rtf']:>9.2f}{row['per_element_ns']:>9.1f}"
-            )
+            steps = args.steps or max(20, int(1000 * 100 / n))
+            for fast in (False, True):
+                row = measure(case, n, steps, repeats=args.repeats, fast=fast)
+                rows.append({"case": case, "arithmetic": "fast" if fast else "exact", "steps": steps, **row})
+                if not args.json:
+                    print(
+                        f"{case:<10}{'fast' if fast else 'exact':>6}{int(row['elements']):>9}{steps:>8}"
+                        f"{row['per_step_us']:>10.1f}{row['iterations']:>10.2f}{row['rtf']:>10.1f}"
+                        f"{row['per_element_ns']:>9.1f}",
+                        flush=True,
+                    )
+    report["rows"] = rows
+    ivp = compare_solve_ivp(args.ivp_elements)
+    report["solve_ivp"] = ivp
+    if not args.json:
+        print(
+            f"\npickup wave step, {int(ivp['elements'])} elements, 0.8·L/C: "
+            f"engine {ivp['engine_wall_per_s']:.3g} s wall per simulated s, plateau error {ivp['engine_error']:.2%}; "
+            f"solve_ivp RK45 {ivp['solve_ivp_wall_per_s']:.3g} s/s, error {ivp['solve_ivp_error']:.2%} "
+            f"({int(ivp['solve_ivp_evaluations'])} evaluations)"
+        )
+    if args.memory_hours > 0:
+        memory = memory_growth(args.memory_hours)
+        report["memory"] = memory
+        if not args.json:
+            print(f"memory: RSS growth {memory['rss_growth_mb']:.2f} MB over {memory['hours']:g} h simulated "
+                  "(rotating, 100 elements)")
+    if not args.quick:
+        startup = startup_times()
+        report["startup"] = startup
+        if not args.json:
+            print(f"first call: compile {startup['compile_s']:.1f} s (empty numba cache), "
+                  f"{startup['first_step_warm_cache_s']:.2f} s with the cache warm; "
+                  f"athena simulate cold start {startup['simulate_cold_start_s']:.2f} s")
+    report["peak_rss_mb"] = _peak_rss_mb()
+    if args.json:
+        print(json.dumps(report))
+    else:
+        print(f"peak memory (RSS) {report['peak_rss_mb']:.0f} MB")
     return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -673,6 +673,11 @@ class Engine:
         return int(self._scalars[kernel.S_ITER])
 
     @property
+    def hookload(self) -> float:
+        """The surface reaction after the last step, N (as ``snapshot().hookload``)."""
+        return float(self._scalars[kernel.S_HOOK])
+
+    @property
     def converged(self) -> bool:
         """Whether the last step converged within the iteration cap."""
         return bool(self._scalars[kernel.S_CONV])
