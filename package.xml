@@ -7,16 +7,40 @@
   <maintainer email="dev@athena-ros.invalid">athena_ros developers</maintainer>
   <license>Apache-2.0</license>
 
+  <!--
+    Every dependency is a rosdep key, one per package that athena_ros/ or launch/ imports
+    (test/test_packaging.py checks the list against the imports, both ways).
+    Keys marked "custom" are not in the rosdistro database (rosdep/python.yaml as of 2025):
+    rosdep/athena_ros.yaml of this repository defines them; docs/install.md says how to
+    register it with rosdep before rosdep install and colcon build.
+  -->
+
+  <!-- ROS 2 -->
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <exec_depend>domain_coordinator</exec_depend>    <!-- athena demo: a free ROS_DOMAIN_ID -->
+
+  <!-- Python -->
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
+  <exec_depend>python3-rosbags-pip</exec_depend>
+  <exec_depend>python3-mcap-pip</exec_depend>      <!-- custom -->
+  <exec_depend>python3-pint</exec_depend>          <!-- custom -->
+  <exec_depend>python3-zstandard</exec_depend>     <!-- custom -->
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-pytest-timeout</test_depend>
+  <test_depend>python3-scipy</test_depend>                       <!-- reference solutions in tests -->
+  <test_depend>python3-mcap-ros2-support-pip</test_depend>       <!-- custom; decodes our bags in tests -->
+  <test_depend>python3-setuptools</test_depend>                  <!-- test_packaging runs setup.py -->
+  <test_depend>python3-packaging</test_depend>                   <!-- test_packaging reads requirements -->
 
   <export>
     <build_type>ament_python</build_type>

@@ -314,15 +314,38 @@ class _Stop:
         self.signal = signum
 
 
+def usage() -> str:
+    """``athena_twin --help``: how to run the node and its parameters (docs/interface.md)."""
+    lines = [
+        "usage: athena_twin [--help] [--ros-args --params-file FILE -p NAME:=VALUE -r __ns:=/NAMESPACE ...]",
+        "",
+        "The athena_ros live twin node: surface motion topics in, predicted downhole loads out.",
+        "Parameters (docs/interface.md):",
+    ]
+    for spec in params.PARAMS:
+        bounds = f", [{spec.low:g}, {spec.high:g}]" if spec.low is not None and spec.high is not None else ""
+        unit = f" {spec.unit}" if spec.unit else ""
+        lines.append(f"  {spec.name} ({spec.kind.__name__}{unit}{bounds}, default {spec.default!r}): {spec.description}")
+    return "\n".join(lines)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """``athena_twin [--ros-args ...]``: run the node until SIGINT / SIGTERM; 0 ok, 2 bad input, 1 failure."""
     args = list(sys.argv if argv is None else ["athena_twin", *argv])
+    own_args = args[1 : args.index("--ros-args")] if "--ros-args" in args else args[1:]
+    if "-h" in own_args or "--help" in own_args:
+        print(usage())
+        return 0
     context = Context()
     stop = _Stop()
     previous = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
     node: TwinNode | None = None
     try:
-        rclpy.init(args=args, context=context, signal_handler_options=SignalHandlerOptions.NO)
+        try:
+            rclpy.init(args=args, context=context, signal_handler_options=SignalHandlerOptions.NO)
+        except RuntimeError as err:  # rclpy's UnknownROSArgsError / RCLError: a bad --ros-args list
+            print(f"athena_twin: error: bad ROS arguments: {err}", file=sys.stderr)
+            return 2
         try:
             node = TwinNode(context=context)
         except ParameterException as err:

@@ -1,0 +1,35 @@
+# rosdep keys athena_ros needs that the rosdistro database does not define (its
+# rosdep/python.yaml, checked in 2025, has python3-numpy, python3-numba, python3-yaml,
+# python3-matplotlib, python3-tqdm, python3-rosbags-pip, python3-pytest, python3-scipy,
+# but none of these). Register once, then rosdep resolves them like any other key:
+#
+#   echo "yaml file://$(pwd)/rosdep/athena_ros.yaml" | sudo tee /etc/ros/rosdep/sources.list.d/50-athena-ros.list
+#   rosdep update
+#
+# Distribution packages where Debian and Ubuntu ship them, else pip (the PyPI name).
+python3-pint:
+  debian: [python3-pint]
+  ubuntu: [python3-pint]
+python3-zstandard:
+  debian: [python3-zstandard]
+  ubuntu: [python3-zstandard]
+python3-mcap-pip:
+  debian:
+    pip:
+      packages: [mcap]
+  ubuntu:
+    pip:
+      packages: [mcap]
+  fedora:
+    pip:
+      packages: [mcap]
+python3-mcap-ros2-support-pip:
+  debian:
+    pip:
+      packages: [mcap-ros2-support]
+  ubuntu:
+    pip:
+      packages: [mcap-ros2-support]
+  fedora:
+    pip:
+      packages: [mcap-ros2-support]
