@@ -11,6 +11,9 @@ for a unit that does not fit) whose message is one line naming the file, the
 Unknown keys are errors and suggest the closest valid key; so are missing
 required keys, values of the wrong kind, duplicate keys and impossible values.
 Quantities follow :mod:`athena_ros.units` (``"NUMBER UNIT"`` or a bare SI number).
+The loader never raises anything else: an unexpected failure while reading a
+value becomes a :class:`ScenarioError` at the line and key read last (a last
+resort; every cause found is checked for on its own).
 
 Choices this loader makes where scenario.md leaves room:
 
@@ -29,14 +32,16 @@ Choices this loader makes where scenario.md leaves room:
     ≤ ``depth`` and ``inclination``.
   - ``survey``: exactly one of ``stations: [[md, inclination, azimuth], ...]``
     (md a length, angles in degrees when bare) or ``file: survey.csv``
-    (relative to the scenario file's folder).  The CSV has a header row whose
-    cells name the columns ``md``, ``inclination``, ``azimuth`` (any order,
-    case-insensitive, other columns ignored), each optionally followed by its
-    unit in brackets or parentheses: ``md [ft], inclination [deg], azimuth [deg]``.
-    Without a unit, ``md`` is in metres and the angles in degrees.  Blank
-    lines and lines starting with ``#`` are skipped.  At least two stations,
-    md ≥ 0 strictly increasing, 0 ≤ inclination ≤ 180°.  ``depth`` may be
-    omitted for a survey: it is then the last station's md.
+    (relative to the scenario file's folder).  The survey file is a CSV as
+    engineers export it (docs/survey.md): a header row naming the columns
+    (``MD (ft), Inc (deg), Azi (deg)``, ``Depth,Incl,Azim``,
+    ``md [m], inclination, azimuth``, ...; any order, case-insensitive, other
+    columns ignored), separated by commas, semicolons or tabs, optionally with
+    a UTF-8 BOM.  Without a unit, ``md`` is in metres and the angles in
+    degrees.  Blank lines and lines starting with ``#`` are skipped.  At least
+    two stations, md ≥ 0 strictly increasing, 0 ≤ inclination ≤ 180°, no 180°
+    turn between two stations.  ``depth`` may be omitted for a survey: it is
+    then the last station's md.
 * **String items**: ``id`` is required for ``pipe`` and defaults to 0 (solid)
   for ``tool``, ``fish``, ``jar`` and ``accelerator``; these four also accept
   ``weight`` (the whole item's weight in air, a force, or a mass taken at
@@ -51,7 +56,8 @@ Choices this loader makes where scenario.md leaves room:
   are lists of ``[time, value]`` pairs with strictly increasing times; RPM
   values are bare numbers, stored as rad/s.
 * ``solver.output_interval`` defaults to ``10 · dt``; ``refine`` windows are
-  in time order, do not overlap and lie within ``[0, duration]``.
+  in time order, do not overlap, lie within ``[0, duration]`` and have a dt
+  no larger than ``solver.dt``.
 * ``bottom.release_force`` / ``stiffness`` may be present whatever the
   condition (scenario.md's example lists them with ``free``); they are only
   required for ``stuck_until`` / ``spring``.
@@ -60,6 +66,26 @@ Choices this loader makes where scenario.md leaves room:
   ``solver.duration`` may be omitted and is always ``inf`` (the twin runs
   open-ended), and ``surface.motion`` is checked but dropped (motion comes from
   topics).
+
+**Bounds** (:mod:`athena_ros.limits`, each value documented there).  Absurd
+magnitudes are refused, not simulated: surface speeds, accelerations and
+rotary speeds beyond any surface equipment (the live twin's input
+plausibility uses the same bounds; a profile's acceleration is not bounded, a step is
+the usual idealisation), fluids denser than any mud, a string item
+not narrower than the hole, friction coefficients above 1.5, items heavier or
+lighter than any material of their size could make them, moduli outside
+those of real materials, depths beyond any well.  So are runs that would
+take absurd memory or time: more than 200,000 nodes, 1e8 steps or 5e7 kept
+values, a dt below 1 µs, longer than the duration or than the output
+interval, more than 1000 iterations a step, more than 200,000 survey
+stations (tortuosity resamples at period / 8).
+
+**The file itself**: a regular file of at most 4 MiB (a survey file 32 MiB),
+UTF-8 with or without a BOM.  Devices, FIFOs and folders are refused from
+their ``stat`` before they are opened (and the open never blocks).  In the
+YAML, tags (``!!int``, ``!!python/...``, ``!custom``) are refused, nesting is
+at most 32 levels, and anchors/aliases may repeat at most 1,000,000 values in
+all (aliases counted as what they repeat).
 """
 
 from __future__ import annotations
@@ -68,20 +94,23 @@ import contextlib
 import csv
 import difflib
 import enum
-import io
 import itertools
 import math
 import os
 import re
-from collections.abc import Callable, Collection, Iterator, Mapping
-from dataclasses import dataclass, replace
+import stat
+from collections.abc import Callable, Collection, Mapping, Sequence
+from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import TypeVar
+from typing import NamedTuple, TypeVar
 
+import numpy as np
 import yaml
 
-from athena_ros.errors import ScenarioError, UnitError
+from athena_ros import limits
+from athena_ros.errors import AthenaError, ScenarioError, UnitError
 from athena_ros.model.config import (
+    GRAVITY,
     STEEL,
     BitStick,
     BottomCondition,
@@ -103,7 +132,7 @@ from athena_ros.model.config import (
     WellShape,
     WellSpec,
 )
-from athena_ros.model.well import DEFAULT_BUILD_RATE  # 3°/100 ft, rad/m
+from athena_ros.model.well import DEFAULT_BUILD_RATE, STATION_SPACING, WellPath, dogleg, unit_tangent
 from athena_ros.units import Dimension, format_quantity, parse_quantity, rpm_to_rad_per_s
 
 __all__ = ["load_scenario", "parse_scenario", "parse_scenario_text"]
@@ -119,8 +148,28 @@ RESERVED_PROBE_NAMES = frozenset({"surface", "bottom"})
 
 _BAD_NAME_CHARS = re.compile(r'[.,"\n\r\t]')
 
+#: Values longer than this are shortened in messages (a 5000-digit number stays one readable line).
+_SHOWN_CHARS = 48
+
+
+def _one_line(text: str) -> str:
+    """``text`` with its line breaks folded into spaces (every message is one line)."""
+    return " ".join(part.strip() for part in text.splitlines() if part.strip())
+
+
+def _shorten(text: str) -> str:
+    return text if len(text) <= _SHOWN_CHARS else f"{text[: _SHOWN_CHARS - 1]}…"
+
 
 # --- the node tree with paths and lines ------------------------------------------------------------
+
+
+@dataclass
+class _Cursor:
+    """The value the loader read last: where an unexpected failure is reported."""
+
+    line: int = 1
+    path: str = ""
 
 
 @dataclass(frozen=True)
@@ -129,11 +178,13 @@ class _Source:
 
     name: str
     base_dir: Path
+    cursor: _Cursor = field(default_factory=_Cursor, compare=False)
 
     def error(self, line: int, path: str, message: str) -> ScenarioError:
         return ScenarioError(self.locate(line, path, message))
 
     def locate(self, line: int, path: str, message: str) -> str:
+        message = _one_line(message)
         return f"{self.name}:{line}: {path}: {message}" if path else f"{self.name}:{line}: {message}"
 
 
@@ -142,7 +193,11 @@ def _kind_of(node: yaml.Node) -> str:
         return "a mapping"
     if isinstance(node, yaml.SequenceNode):
         return "a list"
-    return f"the value {node.value!r}" if node.value else "an empty value"
+    return f"the value {_shorten(str(node.value))!r}" if node.value else "an empty value"
+
+
+_INT_TAG = "tag:yaml.org,2002:int"
+_FLOAT_TAG = "tag:yaml.org,2002:float"
 
 
 @dataclass(frozen=True)
@@ -158,36 +213,46 @@ class _Value:
     def line(self) -> int:
         return int(self.node.start_mark.line) + 1
 
+    def _visit(self) -> None:
+        self.source.cursor.line, self.source.cursor.path = self.line, self.path
+
     def error(self, message: str, *, at_key: bool = False) -> ScenarioError:
         return self.source.error(self.key_line if at_key else self.line, self.path, message)
 
     @property
     def raw(self) -> str:
-        """The text as the user wrote it."""
-        return str(self.node.value) if isinstance(self.node, yaml.ScalarNode) else self.path
+        """The text as the user wrote it (shortened if very long)."""
+        return _shorten(str(self.node.value)) if isinstance(self.node, yaml.ScalarNode) else self.path
 
     @property
     def shown(self) -> str:
         """The value for messages: a number as written, a text in double quotes."""
-        is_number = self.node.tag in ("tag:yaml.org,2002:int", "tag:yaml.org,2002:float")
+        is_number = self.node.tag in (_INT_TAG, _FLOAT_TAG)
         return self.raw if is_number else f'"{self.raw}"'
 
     def scalar(self) -> object:
+        self._visit()
         if not isinstance(self.node, yaml.ScalarNode):
             raise self.error(f"expected a single value, got {_kind_of(self.node)}")
+        if self.node.tag == _INT_TAG and len(self.node.value) > 30:
+            digits = sum(character.isdigit() for character in self.node.value)
+            raise self.error(f"{self.shown} is a number of {digits} digits: too large for any value here")
         try:
             return yaml.constructor.SafeConstructor().construct_object(self.node)
-        except yaml.YAMLError as error:
-            raise self.error(f"cannot read {self.node.value!r}: {error}") from error
+        except yaml.MarkedYAMLError as error:
+            raise self.error(f"cannot read {self.shown}: {error.problem or 'unreadable'}") from error
+        except (yaml.YAMLError, ArithmeticError, ValueError, TypeError, AttributeError) as error:
+            raise self.error(f"cannot read {self.shown}: {error}") from error
 
     def is_null(self) -> bool:
         return isinstance(self.node, yaml.ScalarNode) and self.scalar() is None
 
     def quantity(self, dimension: Dimension) -> float:
+        value = self.scalar()
         try:
-            return parse_quantity(self.scalar(), dimension, where=self.path)
+            return parse_quantity(value, dimension, where=self.path)
         except UnitError as error:
-            raise UnitError(f"{self.source.name}:{self.line}: {error}") from error
+            raise UnitError(self.source.locate(self.line, "", str(error))) from error
 
     def number(self) -> float:
         value = self.scalar()
@@ -196,9 +261,13 @@ class _Value:
                 value = float(value)
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise self.error(f"expected a plain number, got {self.shown}")
-        if not math.isfinite(value):
+        try:
+            x = float(value)
+        except OverflowError:
+            raise self.error(f"{self.shown} is too large a number") from None
+        if not math.isfinite(x):
             raise self.error(f"{self.shown} is not a finite number")
-        return float(value)
+        return x
 
     def integer(self) -> int:
         value = self.scalar()
@@ -224,6 +293,7 @@ class _Value:
 
     def mapping(self, allowed: Collection[str], *, listed: Collection[str] | None = None) -> _Mapping:
         """This node as a mapping whose keys must all be in ``allowed`` (``listed`` in messages)."""
+        self._visit()
         if not isinstance(self.node, yaml.MappingNode):
             raise self.error(f"expected a mapping (key: value), got {_kind_of(self.node)}")
         entries: dict[str, _Value] = {}
@@ -237,7 +307,7 @@ class _Value:
             if key not in allowed:
                 valid = ", ".join(sorted(allowed if listed is None else listed))
                 message = f"unknown key{_suggestion(key, allowed)}; valid keys: {valid}"
-                raise self.source.error(key_line, path, message)
+                raise self.source.error(key_line, _shorten(path), message)
             if key in entries:
                 message = f"duplicate key (first given at line {entries[key].key_line})"
                 raise self.source.error(key_line, path, message)
@@ -245,6 +315,7 @@ class _Value:
         return _Mapping(self, entries)
 
     def sequence(self, *, min_items: int = 0) -> list[_Value]:
+        self._visit()
         if not isinstance(self.node, yaml.SequenceNode):
             raise self.error(f"expected a list, got {_kind_of(self.node)}")
         items = [
@@ -282,18 +353,40 @@ def _suggestion(key: str, valid: Collection[str]) -> str:
 # --- value checks -----------------------------------------------------------------------------------
 
 
-def _positive(value: _Value, dimension: Dimension) -> float:
+class _Bound(NamedTuple):
+    """A limit of :mod:`athena_ros.limits` and what a value beyond it is (``"deeper than any well"``)."""
+
+    limit: float
+    beyond: str
+
+
+def _shown_limit(limit: float, dimension: Dimension | None) -> str:
+    return f"{limit:g}" if dimension is None else format_quantity(limit, dimension)
+
+
+def _within(
+    value: _Value, x: float, dimension: Dimension | None, *, low: _Bound | None = None, high: _Bound | None = None
+) -> float:
+    """``x`` (read from ``value``) if ``low.limit ≤ |x| ≤ high.limit``; else the error naming the bound."""
+    if high is not None and abs(x) > high.limit:
+        raise value.error(f"{value.shown} is {high.beyond}: at most {_shown_limit(high.limit, dimension)}")
+    if low is not None and abs(x) < low.limit:
+        raise value.error(f"{value.shown} is {low.beyond}: at least {_shown_limit(low.limit, dimension)}")
+    return x
+
+
+def _positive(value: _Value, dimension: Dimension, *, low: _Bound | None = None, high: _Bound | None = None) -> float:
     x = value.quantity(dimension)
     if x <= 0.0:
         raise value.error(f"{value.shown} must be greater than zero")
-    return x
+    return _within(value, x, dimension, low=low, high=high)
 
 
-def _non_negative(value: _Value, dimension: Dimension) -> float:
+def _non_negative(value: _Value, dimension: Dimension, *, high: _Bound | None = None) -> float:
     x = value.quantity(dimension)
     if x < 0.0:
         raise value.error(f"{value.shown} must not be negative")
-    return x
+    return _within(value, x, dimension, high=high)
 
 
 def _optional(mapping: _Mapping, key: str, read: Callable[[_Value], float]) -> float | None:
@@ -301,12 +394,12 @@ def _optional(mapping: _Mapping, key: str, read: Callable[[_Value], float]) -> f
     return None if value is None else read(value)
 
 
-def _positive_of(dimension: Dimension) -> Callable[[_Value], float]:
-    return lambda value: _positive(value, dimension)
+def _positive_of(dimension: Dimension, *, high: _Bound | None = None) -> Callable[[_Value], float]:
+    return lambda value: _positive(value, dimension, high=high)
 
 
-def _non_negative_of(dimension: Dimension) -> Callable[[_Value], float]:
-    return lambda value: _non_negative(value, dimension)
+def _non_negative_of(dimension: Dimension, *, high: _Bound | None = None) -> Callable[[_Value], float]:
+    return lambda value: _non_negative(value, dimension, high=high)
 
 
 def _after(value: _Value, x: float, earlier: _Value, x_earlier: float) -> None:
@@ -333,6 +426,14 @@ def _name(value: _Value) -> str:
     return name
 
 
+#: Bounds used by several keys.
+_FORCE = _Bound(limits.MAX_FORCE, "more than any rig can pull or push")
+_TORQUE = _Bound(limits.MAX_TORQUE, "more than any top drive can turn")
+_STIFFNESS = _Bound(limits.MAX_STIFFNESS, "stiffer than any spring")
+_DEPTH = _Bound(limits.MAX_MEASURED_DEPTH, "deeper than any well")
+_SPEED = _Bound(limits.MAX_SURFACE_SPEED, "faster than any surface equipment moves")
+
+
 # --- well -------------------------------------------------------------------------------------------
 
 _WELL_COMMON_KEYS = ("shape", "depth", "hole_diameter", "fluid_density", "tortuosity")
@@ -350,14 +451,48 @@ _WELL_SHAPE_KEYS: Mapping[WellShape, tuple[str, ...]] = {
 def _peek_shape(value: _Value) -> WellShape:
     """The well shape a mapping node names (vertical if none or unknown), before its keys are checked."""
     if isinstance(value.node, yaml.MappingNode):
+        names = {shape.value for shape in WellShape}
         for key_node, value_node in value.node.value:
-            if key_node.value == "shape" and value_node.value in {shape.value for shape in WellShape}:
+            if not (isinstance(key_node, yaml.ScalarNode) and isinstance(value_node, yaml.ScalarNode)):
+                continue
+            if key_node.value == "shape" and value_node.value in names:
                 return WellShape(value_node.value)
     return WellShape.VERTICAL
 
 
-def _well(value: _Value) -> tuple[WellSpec, int]:
-    """The well and the line its depth comes from."""
+class _Well(NamedTuple):
+    """The well, the line its depth comes from and its ``hole_diameter`` node (for the string's checks)."""
+
+    spec: WellSpec
+    depth_line: int
+    hole_value: _Value
+
+
+def _well(value: _Value) -> _Well:
+    """The well (shape, bounds) with a check that its path can be built (no 180° turn, station count)."""
+    read = _well_spec(value)
+    spec, well = read.spec, value.mapping(set(_WELL_COMMON_KEYS).union(*_WELL_SHAPE_KEYS.values()))
+    tortuosity_value = well.get("tortuosity")
+    if spec.tortuosity is not None and tortuosity_value is not None:
+        period_value = tortuosity_value.mapping({"amplitude", "period"}).require("period")
+        extent = max([spec.depth, *(station[0] for station in spec.stations)])
+        spacing = min(STATION_SPACING, spec.tortuosity.period / 8.0)
+        if extent / spacing > limits.MAX_SURVEY_STATIONS:
+            shortest = 8.0 * extent / limits.MAX_SURVEY_STATIONS
+            message = (
+                f"{period_value.shown} resamples the well path every {format_quantity(spacing, Dimension.LENGTH)}: "
+                f"{extent / spacing:.3g} stations, more than {limits.MAX_SURVEY_STATIONS:,}; use a period of at "
+                f"least {format_quantity(shortest, Dimension.LENGTH)}"
+            )
+            raise period_value.error(message)
+    try:
+        WellPath.from_spec(spec)
+    except ScenarioError as error:
+        raise value.error(f"the well path cannot be built: {error}", at_key=True) from error
+    return read
+
+
+def _well_spec(value: _Value) -> _Well:
     all_keys = set(_WELL_COMMON_KEYS).union(*_WELL_SHAPE_KEYS.values())
     well = value.mapping(all_keys, listed=(*_WELL_COMMON_KEYS, *_WELL_SHAPE_KEYS[_peek_shape(value)]))
     shape_value = well.get("shape")
@@ -371,22 +506,25 @@ def _well(value: _Value) -> tuple[WellSpec, int]:
     depth_value = well.get("depth")
     if shape is WellShape.SURVEY:
         stations = _survey(well)
-        depth = stations[-1][0] if depth_value is None else _positive(depth_value, Dimension.LENGTH)
+        depth = stations[-1][0] if depth_value is None else _positive(depth_value, Dimension.LENGTH, high=_DEPTH)
     else:
         depth_value = well.require("depth")
-        depth = _positive(depth_value, Dimension.LENGTH)
+        depth = _positive(depth_value, Dimension.LENGTH, high=_DEPTH)
     tortuosity_value = well.get("tortuosity")
+    hole_value = well.require("hole_diameter")
+    hole = _Bound(limits.MAX_HOLE_DIAMETER, "wider than any hole")
+    fluid = _Bound(limits.MAX_FLUID_DENSITY, "denser than any well fluid")
     spec = WellSpec(
         shape=shape,
         depth=depth,
-        hole_diameter=_positive(well.require("hole_diameter"), Dimension.LENGTH),
-        fluid_density=_optional(well, "fluid_density", _non_negative_of(Dimension.MASS_DENSITY)) or 0.0,
+        hole_diameter=_positive(hole_value, Dimension.LENGTH, high=hole),
+        fluid_density=_optional(well, "fluid_density", _non_negative_of(Dimension.MASS_DENSITY, high=fluid)) or 0.0,
         stations=stations,
         tortuosity=None if tortuosity_value is None else _tortuosity(tortuosity_value),
     )
     depth_line = value.key_line if depth_value is None else depth_value.line
     if shape in (WellShape.VERTICAL, WellShape.SURVEY):
-        return spec, depth_line
+        return _Well(spec, depth_line, hole_value)
     assert depth_value is not None  # required for every shape but survey
     why = f' for shape "{shape.value}"'
     kickoff_value = well.require("kickoff", why=why)
@@ -400,9 +538,10 @@ def _well(value: _Value) -> tuple[WellSpec, int]:
         if build_end_value is None:
             build_end = kickoff + inclination / DEFAULT_BUILD_RATE
         else:
-            build_end = _positive(build_end_value, Dimension.LENGTH)
+            build_end = _positive(build_end_value, Dimension.LENGTH, high=_DEPTH)
             _after(build_end_value, build_end, kickoff_value, kickoff)
-        return replace(spec, kickoff=kickoff, build_end=build_end, inclination=inclination), depth_line
+        spec = replace(spec, kickoff=kickoff, build_end=build_end, inclination=inclination)
+        return _Well(spec, depth_line, hole_value)
     ordered = ["kickoff", "build_end"] + (["drop_start", "drop_end"] if shape is WellShape.S_SHAPE else [])
     depths = {"kickoff": kickoff}
     for previous, key in itertools.pairwise(ordered):
@@ -414,20 +553,27 @@ def _well(value: _Value) -> tuple[WellSpec, int]:
         raise last.error(f"{last.shown} must not be deeper than well.depth ({depth_value.shown})")
     spec = replace(spec, kickoff=kickoff, build_end=depths["build_end"])
     if shape is WellShape.L_SHAPE:
-        return spec, depth_line
+        return _Well(spec, depth_line, hole_value)
     inclination = _angle_in(well.require("inclination", why=why), 0.0, 90.0, low_open=True)
     spec = replace(spec, inclination=inclination, drop_start=depths["drop_start"], drop_end=depths["drop_end"])
-    return spec, depth_line
+    return _Well(spec, depth_line, hole_value)
 
 
 def _tortuosity(value: _Value) -> Tortuosity:
     tortuosity = value.mapping({"amplitude", "period"})
-    amplitude = _non_negative(tortuosity.require("amplitude"), Dimension.ANGLE)
-    period = _positive(tortuosity.require("period"), Dimension.LENGTH)
+    amplitude_value = tortuosity.require("amplitude")
+    amplitude = _non_negative(amplitude_value, Dimension.ANGLE)
+    _within(amplitude_value, amplitude, Dimension.ANGLE,
+            high=_Bound(limits.MAX_TORTUOSITY_AMPLITUDE, "more tortuous than any hole"))  # fmt: skip
+    period = _positive(tortuosity.require("period"), Dimension.LENGTH, high=_DEPTH)
     return Tortuosity(amplitude=amplitude, period=period)
 
 
 _Station = tuple[float, float, float]
+
+
+class _SurveyProblem(Exception):
+    """A problem of a survey file, with its ``file:line:`` prefix; reported at the scenario's ``well.file``."""
 
 
 def _survey(well: _Mapping) -> tuple[_Station, ...]:
@@ -436,6 +582,8 @@ def _survey(well: _Mapping) -> tuple[_Station, ...]:
         raise well.error('shape "survey" needs exactly one of "file" or "stations"')
     if stations_value is not None:
         items = stations_value.sequence(min_items=2)
+        if len(items) > limits.MAX_SURVEY_STATIONS:
+            raise stations_value.error(f"{len(items):,} stations, more than {limits.MAX_SURVEY_STATIONS:,}")
         stations = tuple(_station(item) for item in items)
         problem = _station_problem(stations)
         if problem is not None:
@@ -444,19 +592,20 @@ def _survey(well: _Mapping) -> tuple[_Station, ...]:
     assert file_value is not None
     path = well.value.source.base_dir / file_value.text()
     try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as error:
-        raise file_value.error(f"cannot read survey file {str(path)!r}: {error}") from error
+        text = _read_text(path, limit=limits.MAX_SURVEY_BYTES)
+    except _Unreadable as problem:
+        where = f"{path}:{problem.line}" if problem.line else str(path)
+        raise file_value.error(f"cannot read survey file {where!r}: {problem}") from problem
     try:
-        rows = list(_survey_rows(text, where=path.name))
+        rows = _survey_rows(text, where=path.name)
     except UnitError as error:
         raise UnitError(well.value.source.locate(file_value.line, file_value.path, str(error))) from error
-    except ValueError as error:
+    except _SurveyProblem as error:
         raise file_value.error(str(error)) from error
     stations = tuple(station for _, station in rows)
-    problem = _station_problem(stations)
-    if problem is not None:
-        raise file_value.error(f"{path.name}:{rows[problem[0]][0]}: {problem[1]}")
+    bad = _station_problem(stations)
+    if bad is not None:
+        raise file_value.error(f"{path.name}:{rows[bad[0]][0]}: {bad[1]}")
     return stations
 
 
@@ -473,75 +622,187 @@ def _station(item: _Value) -> _Station:
     )
 
 
-_COLUMN = re.compile(r"\s*([A-Za-z_]+)\s*(?:[\[(]\s*(.*?)\s*[\])])?\s*")
-_SURVEY_COLUMNS: Mapping[str, Dimension] = {
-    "md": Dimension.LENGTH,
-    "inclination": Dimension.ANGLE,
-    "azimuth": Dimension.ANGLE,
+_MD, _INCLINATION, _AZIMUTH = "md", "inclination", "azimuth"
+_SURVEY_DIMENSIONS: Mapping[str, Dimension] = {
+    _MD: Dimension.LENGTH,
+    _INCLINATION: Dimension.ANGLE,
+    _AZIMUTH: Dimension.ANGLE,
 }
 
+#: Header names of the survey columns (lower case, words split at spaces, ``_``, ``-`` and ``.``)
+#: and their rank: where two columns could be the md, the lower rank wins ("MD" over "Depth").
+_SURVEY_NAMES: Mapping[str, tuple[str, int]] = {
+    "md": (_MD, 0),
+    "measured depth": (_MD, 0),
+    "mdepth": (_MD, 1),
+    "meas depth": (_MD, 1),
+    "depth": (_MD, 2),
+    "inclination": (_INCLINATION, 0),
+    "inc": (_INCLINATION, 0),
+    "incl": (_INCLINATION, 0),
+    "inclin": (_INCLINATION, 0),
+    "azimuth": (_AZIMUTH, 0),
+    "azi": (_AZIMUTH, 0),
+    "azim": (_AZIMUTH, 0),
+    "az": (_AZIMUTH, 0),
+    "azm": (_AZIMUTH, 0),
+}
 
-def _survey_rows(text: str, *, where: str) -> Iterator[tuple[int, _Station]]:
-    """Rows of a survey CSV (format in the module docstring) as (line, (md m, inc rad, azi rad))."""
+#: Unit words that may follow a column name without brackets ("MD ft", "Inc_deg").
+_UNIT_WORDS: Mapping[Dimension, frozenset[str]] = {
+    Dimension.LENGTH: frozenset({"ft", "feet", "foot", "usft", "m", "meter", "meters", "metre", "metres"}),
+    Dimension.ANGLE: frozenset({"deg", "degree", "degrees", "rad", "radian", "radians", "°"}),
+}
+
+#: Bracketed words of an azimuth column that name its reference, not a unit ("Azi (grid)"): ignored.
+_AZIMUTH_REFERENCES = frozenset(
+    {"true", "grid", "magnetic", "tn", "gn", "mn", "true north", "grid north", "magnetic north", "north"}
+)
+
+_BRACKETED = re.compile(r"[\[(]([^\[\]()]*)[\])]")
+_WORD_BREAKS = re.compile(r"[\s_\-.]+")
+_CSV_NUMBER = re.compile(r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?")
+_DECIMAL_COMMA = re.compile(r"[-+]?\d*,\d+")
+
+#: Separators of a survey file, tried in this order on its header row (tab, semicolon, comma).
+_SEPARATORS = ("\t", ";", ",")
+
+
+class _Column(NamedTuple):
+    position: int  # 0-based index of the cell in a row
+    cell: str
+    rank: int
+    scale: float  # SI per unit of the column
+
+
+def _survey_column(cell: str, index: int, *, where: str) -> tuple[str, _Column] | None:
+    """The survey quantity a header cell names and how to read it, or None for another column."""
+    units = [text.strip() for text in _BRACKETED.findall(cell)]
+    words = [word for word in _WORD_BREAKS.split(_BRACKETED.sub(" ", cell).strip().lower()) if word]
+    name = " ".join(words)
+    if name not in _SURVEY_NAMES and len(words) >= 2:  # "MD ft", "Inc_deg"
+        head, tail = " ".join(words[:-1]), words[-1]
+        if head in _SURVEY_NAMES and tail in _UNIT_WORDS[_SURVEY_DIMENSIONS[_SURVEY_NAMES[head][0]]]:
+            name, units = head, [*units, tail]
+    if name not in _SURVEY_NAMES:
+        return None
+    quantity, rank = _SURVEY_NAMES[name]
+    dimension = _SURVEY_DIMENSIONS[quantity]
+    if quantity == _AZIMUTH:
+        units = [unit for unit in units if unit.lower() not in _AZIMUTH_REFERENCES]
+    if len(units) > 1:
+        raise _SurveyProblem(f"{where}: column {cell.strip()!r} gives more than one unit ({', '.join(units)})")
+    unit = units[0].replace("°", "deg") if units and units[0] else None
+    cell_where = f"{where}: column {cell.strip()!r}"
+    if unit is None:
+        scale = 1.0 if dimension is Dimension.LENGTH else parse_quantity(1.0, dimension, where=cell_where)
+    else:
+        scale = parse_quantity(f"1 {unit}", dimension, where=cell_where)
+    return quantity, _Column(position=index, cell=cell.strip(), rank=rank, scale=scale)
+
+
+def _survey_columns(header: Sequence[str], *, where: str) -> dict[str, _Column]:
+    """md, inclination and azimuth columns of a header row (each the best-ranked cell naming it)."""
+    columns: dict[str, _Column] = {}
+    for index, cell in enumerate(header):
+        found = _survey_column(cell, index, where=where)
+        if found is None:
+            continue
+        quantity, column = found
+        held = columns.get(quantity)
+        if held is not None and held.rank == column.rank:
+            raise _SurveyProblem(f"{where}: columns {held.cell!r} and {column.cell!r} both look like the {quantity}")
+        if held is None or column.rank < held.rank:
+            columns[quantity] = column
+    missing = [quantity for quantity in _SURVEY_DIMENSIONS if quantity not in columns]
+    if missing:
+        found_cells = ", ".join(repr(cell.strip()) for cell in header) or "none"
+        raise _SurveyProblem(
+            f"{where}: header row lacks column {', '.join(missing)} (found columns {found_cells}); "
+            'name them e.g. "MD (ft), Inc (deg), Azi (deg)" or "md [m], inclination, azimuth" (docs/survey.md)'
+        )
+    return columns
+
+
+def _split_row(line: str, separator: str, *, where: str) -> list[str]:
+    try:
+        return next(csv.reader([line], delimiter=separator))
+    except (csv.Error, StopIteration) as error:
+        raise _SurveyProblem(f"{where}: cannot split the row: {error}") from error
+
+
+def _survey_number(cell: str, separator: str) -> float | None:
+    """The number in a cell (a decimal comma is read when the separator is not a comma), None if none."""
+    text = cell.strip()
+    if separator != "," and _DECIMAL_COMMA.fullmatch(text):
+        text = text.replace(",", ".")
+    if not _CSV_NUMBER.fullmatch(text):
+        return None
+    return float(text)
+
+
+def _survey_rows(text: str, *, where: str) -> list[tuple[int, _Station]]:
+    """Rows of a survey file (format in docs/survey.md) as (line, (md m, inc rad, azi rad))."""
     lines = [
         (number, line)
-        for number, line in enumerate(text.splitlines(), start=1)
+        for number, line in enumerate(text.removeprefix("\ufeff").splitlines(), start=1)
         if line.strip() and not line.lstrip().startswith("#")
     ]
     if not lines:
-        raise ValueError(f"{where}: empty survey file")
+        raise _SurveyProblem(f"{where}: empty survey file")
     header_number, header_line = lines[0]
-    header = next(csv.reader(io.StringIO(header_line)))
-    columns: dict[str, tuple[int, float]] = {}
-    for index, cell in enumerate(header):
-        match = _COLUMN.fullmatch(cell)
-        name = match.group(1).lower() if match else ""
-        if name not in _SURVEY_COLUMNS:
-            continue
-        dimension = _SURVEY_COLUMNS[name]
-        unit = match.group(2) if match and match.group(2) else None
-        cell_where = f"{where}:{header_number}: column {cell.strip()!r}"
-        scale = (
-            1.0
-            if unit is None and dimension is Dimension.LENGTH
-            else parse_quantity(f"1 {unit or 'deg'}", dimension, where=cell_where)
-        )
-        columns[name] = (index, scale)
-    missing = [name for name in _SURVEY_COLUMNS if name not in columns]
-    if missing:
-        message = f'{where}:{header_number}: header row lacks column {", ".join(missing)} (e.g. "md [ft]")'
-        raise ValueError(message)
+    separator = next((s for s in _SEPARATORS if s in header_line), ",")
+    header = _split_row(header_line, separator, where=f"{where}:{header_number}")
+    columns = _survey_columns(header, where=f"{where}:{header_number}")
+    if len(lines) == 1:
+        message = f"{where}:{header_number}: the header row is followed by no stations; a survey needs at least two"
+        raise _SurveyProblem(message)
+    if len(lines) - 1 > limits.MAX_SURVEY_STATIONS:
+        raise _SurveyProblem(f"{where}: {len(lines) - 1:,} stations, more than {limits.MAX_SURVEY_STATIONS:,}")
+    rows = []
     for number, line in lines[1:]:
-        cells = next(csv.reader(io.StringIO(line)))
+        cells = _split_row(line, separator, where=f"{where}:{number}")
         values = []
-        for name in _SURVEY_COLUMNS:
-            index, scale = columns[name]
-            cell = cells[index].strip() if index < len(cells) else ""
-            try:
-                x = float(cell)
-            except ValueError:
-                raise ValueError(f"{where}:{number}: {name} {cell!r} is not a number") from None
-            if not math.isfinite(x):
-                raise ValueError(f"{where}:{number}: {name} {cell!r} is not a finite number")
-            values.append(x * scale)
-        yield number, (values[0], values[1], values[2])
+        for quantity, column in columns.items():
+            cell = cells[column.position].strip() if column.position < len(cells) else ""
+            x = _survey_number(cell, separator)
+            if x is None:
+                raise _SurveyProblem(f"{where}:{number}: {quantity} {_shorten(cell)!r} is not a number")
+            if not math.isfinite(x * column.scale):
+                raise _SurveyProblem(f"{where}:{number}: {quantity} {_shorten(cell)!r} is not a finite number")
+            values.append(x * column.scale)
+        by_name = dict(zip(columns, values, strict=True))
+        rows.append((number, (by_name[_MD], by_name[_INCLINATION], by_name[_AZIMUTH])))
+    return rows
 
 
 def _station_problem(stations: tuple[_Station, ...]) -> tuple[int, str] | None:
     """(index, what is wrong) of the first bad survey station (md m, inc rad, azi rad), or None."""
     if len(stations) < 2:
-        return len(stations) - 1, f"a survey needs at least two stations, got {len(stations)}"
+        return max(0, len(stations) - 1), f"a survey needs at least two stations, got {len(stations)}"
     upside_down = parse_quantity(180, Dimension.ANGLE, where="survey")
+    full_turn = parse_quantity(360, Dimension.ANGLE, where="survey")
     previous_md = -math.inf
-    for index, (md, inclination, _) in enumerate(stations):
+    for index, (md, inclination, azimuth) in enumerate(stations):
         if md < 0.0:
             return index, f"station md {format_quantity(md, Dimension.LENGTH)} is negative"
+        if md > limits.MAX_MEASURED_DEPTH:
+            shown = format_quantity(limits.MAX_MEASURED_DEPTH, Dimension.LENGTH)
+            return index, f"station md {format_quantity(md, Dimension.LENGTH)} is deeper than any well: at most {shown}"
         if md <= previous_md:
             shown = format_quantity(md, Dimension.LENGTH)
             return index, f"station md {shown} is not deeper than the station before it"
         if not 0.0 <= inclination <= upside_down:
             return index, "inclination must lie in [0°, 180°]"
+        if not -full_turn <= azimuth <= full_turn:
+            return index, "azimuth must lie in [-360°, 360°]"
         previous_md = md
+    rows = np.array(stations, dtype=np.float64)
+    tangents = unit_tangent(rows[:, 1], rows[:, 2])
+    turns = dogleg(tangents[:-1], tangents[1:])
+    back = np.flatnonzero(turns > math.pi - 1e-6)
+    if back.size:
+        return int(back[0]) + 1, "the path turns back on itself from the station before (a 180° dogleg)"
     return None
 
 
@@ -560,49 +821,108 @@ _SECTION_KEYS: Mapping[SectionKind, tuple[str, ...]] = {
 }
 
 
-def _string(value: _Value) -> tuple[tuple[Section, _Value | None], ...]:
+class _Hole(NamedTuple):
+    """The hole diameter (m) and its node, for the check that every item fits."""
+
+    diameter: float
+    value: _Value
+
+
+def _string(value: _Value, hole: _Hole) -> tuple[tuple[Section, _Value | None], ...]:
     """The string's sections, top to bottom, each with its ``name`` node (for messages) if named."""
     sections = []
     kinds = [kind.value for kind in SectionKind]
     for item in value.sequence(min_items=1):
+        example = "- pipe: {length: ..., od: ..., id: ...}"
+        one_of = f"each item is one of {' | '.join(kinds)} with its keys, e.g. {example}"
         if not isinstance(item.node, yaml.MappingNode) or len(item.node.value) != 1:
-            example = "- pipe: {length: ..., od: ..., id: ...}"
-            message = f"each item is one of {' | '.join(kinds)} with its keys, e.g. {example}"
-            raise item.error(message)
+            raise item.error(one_of)
         key_node, _ = item.node.value[0]
+        if not isinstance(key_node, yaml.ScalarNode):
+            raise item.error(one_of)
         kind_name = str(key_node.value)
         if kind_name not in kinds:
-            message = f'unknown item "{kind_name}"{_suggestion(kind_name, kinds)}; items: {", ".join(kinds)}'
+            message = f'unknown item "{_shorten(kind_name)}"{_suggestion(kind_name, kinds)}; items: {", ".join(kinds)}'
             raise item.error(message)
         kind = SectionKind(kind_name)
         entry = item.mapping({kind_name}).require(kind_name)
         section = entry.mapping(_SECTION_KEYS[kind])
-        sections.append((_section(kind, section), section.get("name")))
+        sections.append((_section(kind, section, hole), section.get("name")))
     return tuple(sections)
 
 
-def _section(kind: SectionKind, item: _Mapping) -> Section:
+def _area(diameter: float) -> float:
+    """π·d²/4."""
+    return math.pi / 4.0 * diameter**2
+
+
+def _check_density(value: _Value, weight_per_length: float, *, solid: float, tube: float, what: str) -> None:
+    """The weight per length (N/m) of ``value`` must make ``what`` no denser than osmium over its solid
+    cross-section ``solid`` (m²) and no lighter than :data:`~athena_ros.limits.MIN_MATERIAL_DENSITY` over
+    its tube cross-section ``tube`` (m²)."""
+    density = weight_per_length / GRAVITY
+    if density > limits.MAX_MATERIAL_DENSITY * solid:
+        shown = format_quantity(density / solid, Dimension.DENSITY)
+        limit = format_quantity(limits.MAX_MATERIAL_DENSITY, Dimension.DENSITY)
+        raise value.error(f"{value.shown} makes the {what} denser than any material ({shown}; at most {limit})")
+    if density < limits.MIN_MATERIAL_DENSITY * tube:
+        shown = format_quantity(density / tube, Dimension.DENSITY)
+        limit = format_quantity(limits.MIN_MATERIAL_DENSITY, Dimension.DENSITY)
+        raise value.error(f"{value.shown} makes the {what} lighter than any material ({shown}; at least {limit})")
+
+
+def _diameter(value: _Value, hole: _Hole) -> float:
+    """A cable diameter or an OD: at least :data:`~athena_ros.limits.MIN_DIAMETER`, smaller than the hole."""
+    x = _positive(value, Dimension.LENGTH, low=_Bound(limits.MIN_DIAMETER, "thinner than any string item"))
+    if x >= hole.diameter:
+        message = (
+            f"{value.shown} is not smaller than the hole: {hole.value.path} is {hole.value.shown} "
+            f"(line {hole.value.line})"
+        )
+        raise value.error(message)
+    return x
+
+
+_LENGTH = _Bound(limits.MIN_SECTION_LENGTH, "shorter than any string item")
+
+
+def _section(kind: SectionKind, item: _Mapping, hole: _Hole) -> Section:
     name_value = item.get("name")
     name = None if name_value is None else _name(name_value)
-    length = _positive(item.require("length"), Dimension.LENGTH)
+    length = _positive(item.require("length"), Dimension.LENGTH, low=_LENGTH, high=_DEPTH)
     if kind is SectionKind.CABLE:
+        diameter = _diameter(item.require("diameter"), hole)
+        weight_value, stretch_value = item.require("weight"), item.require("stretch")
+        weight_per_length = _positive(weight_value, Dimension.WEIGHT_PER_LENGTH)
+        _check_density(weight_value, weight_per_length, solid=_area(diameter), tube=_area(diameter), what="cable")
+        stretch = _positive(stretch_value, Dimension.STRETCH)
+        _check_modulus(stretch_value, 1.0 / (stretch * _area(diameter)), what="the cable's equivalent modulus")
         return Section(
             kind=kind,
             name=name,
             length=length,
-            od=_positive(item.require("diameter"), Dimension.LENGTH),
-            weight_per_length=_positive(item.require("weight"), Dimension.WEIGHT_PER_LENGTH),
-            stretch=_positive(item.require("stretch"), Dimension.STRETCH),
+            od=diameter,
+            weight_per_length=weight_per_length,
+            stretch=stretch,
         )
     od_value = item.require("od")
-    od = _positive(od_value, Dimension.LENGTH)
+    od = _diameter(od_value, hole)
     id_value = item.require("id") if kind is SectionKind.PIPE else item.get("id")
     inner = 0.0 if id_value is None else _non_negative(id_value, Dimension.LENGTH)
     if id_value is not None and inner >= od:
         raise id_value.error(f"{id_value.shown} must be smaller than od ({od_value.shown})")
+    if id_value is not None and inner > 0.0 and (od - inner) / 2.0 < limits.MIN_WALL_THICKNESS:
+        wall, least = (format_quantity(x, Dimension.LENGTH) for x in ((od - inner) / 2.0, limits.MIN_WALL_THICKNESS))
+        raise id_value.error(f"{id_value.shown} leaves a wall of {wall}, thinner than any tube (at least {least})")
+    solid, tube = _area(od), _area(od) - _area(inner)
     material_value = item.get("material")
     material = STEEL if material_value is None else _material(material_value)
     if kind is SectionKind.PIPE:
+        per_length_value = item.get("weight")
+        per_length = None
+        if per_length_value is not None:
+            per_length = _positive(per_length_value, Dimension.WEIGHT_PER_LENGTH)
+            _check_density(per_length_value, per_length, solid=solid, tube=tube, what="pipe")
         return Section(
             kind=kind,
             name=name,
@@ -610,13 +930,17 @@ def _section(kind: SectionKind, item: _Mapping) -> Section:
             od=od,
             id=inner,
             material=material,
-            weight_per_length=_optional(item, "weight", _positive_of(Dimension.WEIGHT_PER_LENGTH)),
-            makeup_torque=_optional(item, "makeup_torque", _positive_of(Dimension.TORQUE)),
+            weight_per_length=per_length,
+            makeup_torque=_optional(item, "makeup_torque", _positive_of(Dimension.TORQUE, high=_TORQUE)),
         )
-    weight = _optional(item, "weight", _positive_of(Dimension.FORCE_WEIGHT))
+    item_weight_value = item.get("weight")
+    weight = None
+    if item_weight_value is not None:
+        weight = _positive(item_weight_value, Dimension.FORCE_WEIGHT)
+        _check_density(item_weight_value, weight / length, solid=solid, tube=tube, what=kind.value)
     if kind is SectionKind.JAR:
-        up_release = _optional(item, "up_release", _positive_of(Dimension.FORCE))
-        down_release = _optional(item, "down_release", _positive_of(Dimension.FORCE))
+        up_release = _optional(item, "up_release", _positive_of(Dimension.FORCE, high=_FORCE))
+        down_release = _optional(item, "down_release", _positive_of(Dimension.FORCE, high=_FORCE))
         if up_release is None and down_release is None:
             raise item.error('a jar needs "up_release", "down_release" or both')
         return Section(
@@ -627,7 +951,7 @@ def _section(kind: SectionKind, item: _Mapping) -> Section:
             id=inner,
             material=material,
             weight=weight,
-            stroke=_positive(item.require("stroke"), Dimension.LENGTH),
+            stroke=_positive(item.require("stroke"), Dimension.LENGTH, high=_DEPTH),
             up_release=up_release,
             down_release=down_release,
         )
@@ -640,10 +964,20 @@ def _section(kind: SectionKind, item: _Mapping) -> Section:
             id=inner,
             material=material,
             weight=weight,
-            stroke=_positive(item.require("stroke"), Dimension.LENGTH),
-            stiffness=_positive(item.require("stiffness"), Dimension.STIFFNESS),
+            stroke=_positive(item.require("stroke"), Dimension.LENGTH, high=_DEPTH),
+            stiffness=_positive(item.require("stiffness"), Dimension.STIFFNESS, high=_STIFFNESS),
         )
     return Section(kind=kind, name=name, length=length, od=od, id=inner, material=material, weight=weight)
+
+
+def _check_modulus(value: _Value, modulus: float, *, what: str) -> float:
+    """A Young's modulus (Pa) within those of real materials (:mod:`athena_ros.limits`)."""
+    low, high = limits.MIN_YOUNGS_MODULUS, limits.MAX_YOUNGS_MODULUS
+    if not low <= modulus <= high:
+        shown = format_quantity(modulus, Dimension.PRESSURE)
+        bounds = f"{format_quantity(low, Dimension.PRESSURE)} to {format_quantity(high, Dimension.PRESSURE)}"
+        raise value.error(f"{value.shown} makes {what} {shown}, outside any material's ({bounds})")
+    return modulus
 
 
 def _material(value: _Value) -> Material:
@@ -656,10 +990,15 @@ def _material(value: _Value) -> Material:
     nu = nu_value.number()
     if not 0.0 <= nu < 0.5:
         raise nu_value.error(f"Poisson's ratio {nu_value.shown} must lie in [0, 0.5)")
+    modulus_value = material.require("E")
+    density_bounds = {
+        "low": _Bound(limits.MIN_MATERIAL_DENSITY, "lighter than any string material"),
+        "high": _Bound(limits.MAX_MATERIAL_DENSITY, "denser than any material"),
+    }
     return Material(
-        youngs_modulus=_positive(material.require("E"), Dimension.PRESSURE),
+        youngs_modulus=_check_modulus(modulus_value, _positive(modulus_value, Dimension.PRESSURE), what="E"),
         poisson_ratio=nu,
-        density=_positive(material.require("density"), Dimension.DENSITY),
+        density=_positive(material.require("density"), Dimension.DENSITY, **density_bounds),
     )
 
 
@@ -689,16 +1028,17 @@ def _bottom(value: _Value) -> BottomSpec:
         bit_stick = BitStick(at=at, release_at=release_at)
     return BottomSpec(
         condition=condition,
-        release_force=_optional(bottom, "release_force", _positive_of(Dimension.FORCE)),
-        stiffness=_optional(bottom, "stiffness", _positive_of(Dimension.STIFFNESS)),
-        bit_torque=_optional(bottom, "bit_torque", _non_negative_of(Dimension.TORQUE)),
+        release_force=_optional(bottom, "release_force", _positive_of(Dimension.FORCE, high=_FORCE)),
+        stiffness=_optional(bottom, "stiffness", _positive_of(Dimension.STIFFNESS, high=_STIFFNESS)),
+        bit_torque=_optional(bottom, "bit_torque", _non_negative_of(Dimension.TORQUE, high=_TORQUE)),
         bit_stick=bit_stick,
     )
 
 
-def _profile(value: _Value, read: Callable[[_Value], float]) -> Profile:
-    """``[[t, y], ...]`` with strictly increasing t (s) and y read by ``read``."""
+def _profile(value: _Value, read: Callable[[_Value], float]) -> tuple[Profile, tuple[_Value, ...]]:
+    """``[[t, y], ...]`` with strictly increasing t (s) and y read by ``read``, and the y nodes."""
     points: list[tuple[float, float]] = []
+    nodes: list[_Value] = []
     for item in value.sequence(min_items=1):
         pair = item.sequence()
         if len(pair) != 2:
@@ -707,7 +1047,32 @@ def _profile(value: _Value, read: Callable[[_Value], float]) -> Profile:
         if points and t <= points[-1][0]:
             raise pair[0].error(f"{pair[0].shown} must be after the previous time (times strictly increase)")
         points.append((t, read(pair[1])))
-    return tuple(points)
+        nodes.append(pair[1])
+    return tuple(points), tuple(nodes)
+
+
+def _check_rates(profile: Profile, nodes: tuple[_Value, ...], *, limit: float, what: str, unit: Dimension) -> None:
+    """Every slope |Δy/Δt| of ``profile`` at most ``limit`` (the speed of a position profile); the error
+    points at the value that ends the steep segment.
+
+    A velocity profile's slope (an acceleration) is not bounded: a step, or a ramp of a few ms, is the
+    usual idealisation of a pick-up (``two_pipe_pickup_stuck_bit.yaml``), and a profile that starts
+    non-zero at t = 0 is a step from rest anyway.  :data:`~athena_ros.limits.MAX_SURFACE_ACCELERATION`
+    is for live readings, where such a jump is a glitch of the depth counter."""
+    for (t0, y0), (t1, y1), node in zip(profile[:-1], profile[1:], nodes[1:], strict=True):
+        rate = abs(y1 - y0) / (t1 - t0)
+        if rate > limit:
+            change = format_quantity(abs(y1 - y0), unit)
+            message = f"{node.shown} changes by {change} in {t1 - t0:g} s: {what}"
+            raise node.error(message)
+
+
+def _surface_speed(value: _Value) -> float:
+    return _within(value, value.quantity(Dimension.VELOCITY), Dimension.VELOCITY, high=_SPEED)
+
+
+def _surface_position(value: _Value) -> float:
+    return _within(value, value.quantity(Dimension.LENGTH), Dimension.LENGTH, high=_DEPTH)
 
 
 def _surface(value: _Value, *, live: bool) -> SurfaceSpec:
@@ -720,28 +1085,38 @@ def _surface(value: _Value, *, live: bool) -> SurfaceSpec:
         if (velocity_value is None) == (position_value is None):
             raise motion.error('needs exactly one of "velocity" or "position"')
         if velocity_value is not None:
-            velocity = _profile(velocity_value, lambda v: v.quantity(Dimension.VELOCITY))
+            velocity, _ = _profile(velocity_value, _surface_speed)
         if position_value is not None:
-            position = _profile(position_value, lambda v: v.quantity(Dimension.LENGTH))
+            position, nodes = _profile(position_value, _surface_position)
+            fastest = format_quantity(limits.MAX_SURFACE_SPEED, Dimension.VELOCITY)
+            what = f"a speed beyond any surface equipment (at most {fastest})"
+            _check_rates(position, nodes, limit=limits.MAX_SURFACE_SPEED, what=what, unit=Dimension.LENGTH)
         if live:
             velocity = position = None
     rotation_value = surface.get("rotation")
     if rotation_value is not None:
         rotation = rotation_value.mapping({"rpm", "torque_limit"})
-        rotary_speed = _profile(rotation.require("rpm"), _rpm)
-        torque_limit = _optional(rotation, "torque_limit", _positive_of(Dimension.TORQUE))
+        rotary_speed, _ = _profile(rotation.require("rpm"), _rpm)
+        torque_limit = _optional(rotation, "torque_limit", _positive_of(Dimension.TORQUE, high=_TORQUE))
     return SurfaceSpec(velocity=velocity, position=position, rotary_speed=rotary_speed, torque_limit=torque_limit)
 
 
 def _rpm(value: _Value) -> float:
     """A bare RPM number → rad/s (ω = 2π·n/60, via :mod:`athena_ros.units`)."""
-    return value.number() * rpm_to_rad_per_s
+    omega = value.number() * rpm_to_rad_per_s
+    if abs(omega) > limits.MAX_ROTARY_SPEED:
+        fastest = limits.MAX_ROTARY_SPEED / rpm_to_rad_per_s
+        raise value.error(f"{value.shown} RPM is faster than any top drive turns: at most {fastest:g} RPM")
+    return omega
+
+
+_FRICTION = _Bound(limits.MAX_FRICTION, "more than any friction coefficient")
 
 
 def _friction(value: _Value) -> FrictionSpec:
     friction = value.mapping({"dynamic", "static", "static_factor", "sticking_velocity"})
     dynamic_value = friction.require("dynamic")
-    dynamic = dynamic_value.number()
+    dynamic = _within(dynamic_value, dynamic_value.number(), None, high=_FRICTION)
     if dynamic < 0.0:
         raise dynamic_value.error(f"{dynamic_value.shown} must not be negative")
     static_value, factor_value = friction.get("static"), friction.get("static_factor")
@@ -756,15 +1131,19 @@ def _friction(value: _Value) -> FrictionSpec:
                 "static friction must be at least the dynamic one"
             )
             raise static_value.error(message)
+        _within(static_value, static, None, high=_FRICTION)
     if factor_value is not None:
         factor = factor_value.number()
         if factor < 1.0:
             raise factor_value.error(f"{factor_value.shown} must be at least 1 (static ≥ dynamic friction)")
         static = factor * dynamic
+        if static > limits.MAX_FRICTION:
+            message = f"{factor_value.shown} makes the static friction {static:g}, {_FRICTION.beyond}: at most 1.5"
+            raise factor_value.error(message)
     sticking_value = friction.get("sticking_velocity")
     if sticking_value is None:
         return FrictionSpec(dynamic=dynamic, static=static)
-    sticking_velocity = _positive(sticking_value, Dimension.VELOCITY)
+    sticking_velocity = _positive(sticking_value, Dimension.VELOCITY, high=_SPEED)
     return FrictionSpec(dynamic=dynamic, static=static, sticking_velocity=sticking_velocity)
 
 
@@ -776,7 +1155,21 @@ def _damping(value: _Value) -> DampingSpec:
     )
 
 
-def _solver(value: _Value, *, live: bool) -> SolverSpec:
+_DT = _Bound(limits.MIN_TIME_STEP, "shorter than the smallest time step")
+
+
+def _node_count(string: tuple[Section, ...], element_length: float) -> float:
+    """Nodes of the mesh of :func:`athena_ros.model.mesh.build_mesh` (as a float: it may be huge)."""
+    elements = 0.0
+    for section in string:
+        if section.kind in (SectionKind.JAR, SectionKind.ACCELERATOR):
+            elements += 1.0
+        else:
+            elements += max(1.0, math.ceil(min(section.length / element_length - 1e-6, 1e18)))
+    return elements + 1.0
+
+
+def _solver(value: _Value, *, live: bool, string: tuple[Section, ...]) -> SolverSpec:
     keys = {
         "element_length",
         "dt",
@@ -788,15 +1181,46 @@ def _solver(value: _Value, *, live: bool) -> SolverSpec:
         "max_iterations",
     }
     solver = value.mapping(keys)
-    element_length = _positive(solver.require("element_length"), Dimension.LENGTH)
-    dt = _positive(solver.require("dt"), Dimension.TIME)
+    element_value = solver.require("element_length")
+    element_length = _positive(element_value, Dimension.LENGTH, low=_LENGTH)
+    nodes = _node_count(string, element_length)
+    if nodes > limits.MAX_NODES:
+        length = sum(section.length for section in string)
+        shortest = length / (limits.MAX_NODES - 1 - len(string)) * 1.001
+        message = (
+            f"{element_value.shown} meshes the string ({format_quantity(length, Dimension.LENGTH)}) into "
+            f"{nodes:.3g} nodes, more than {limits.MAX_NODES:,}; use an element length of at least "
+            f"{format_quantity(shortest, Dimension.LENGTH)}"
+        )
+        raise element_value.error(message)
+    dt_value = solver.require("dt")
+    dt = _positive(dt_value, Dimension.TIME, low=_DT)
     duration_value = solver.get("duration") if live else solver.require("duration")
     duration = math.inf if duration_value is None else _positive(duration_value, Dimension.TIME)
+    if duration_value is not None and dt > duration:
+        raise dt_value.error(f"{dt_value.shown} is longer than solver.duration ({duration_value.shown})")
     scheme_value = solver.get("scheme")
     scheme = SchemeName.SIMPLE if scheme_value is None else scheme_value.choice(SchemeName)
     refine_value = solver.get("refine")
-    refine = () if refine_value is None else _refine(refine_value, duration)
-    output_interval = _optional(solver, "output_interval", _positive_of(Dimension.TIME))
+    refine = () if refine_value is None else _refine(refine_value, duration, dt=dt)
+    if not live:
+        _check_steps(dt_value, duration / dt, refine, refine_value)
+    interval_value = solver.get("output_interval")
+    output_interval = DEFAULT_OUTPUT_STEPS * dt
+    if interval_value is not None:
+        output_interval = _positive(interval_value, Dimension.TIME)
+        if output_interval < dt:
+            message = f"{interval_value.shown} is shorter than solver.dt ({dt_value.shown}): sample at least every step"
+            raise interval_value.error(message)
+    if not live:
+        samples = duration / output_interval + 2.0
+        if samples * nodes > limits.MAX_OUTPUT_VALUES:
+            longest = format_quantity(duration * nodes / (limits.MAX_OUTPUT_VALUES - 2 * nodes), Dimension.TIME)
+            message = (
+                f"{samples:.3g} output samples of {nodes:.0f} nodes would keep {samples * nodes:.3g} values, "
+                f"more than {limits.MAX_OUTPUT_VALUES:.3g}; use an output interval of at least {longest}"
+            )
+            raise (dt_value.error(message) if interval_value is None else interval_value.error(message))
     extra: dict[str, float | int] = {}
     tolerance_value = solver.get("tolerance")
     if tolerance_value is not None:
@@ -808,19 +1232,38 @@ def _solver(value: _Value, *, live: bool) -> SolverSpec:
         extra["max_iterations"] = iterations_value.integer()
         if extra["max_iterations"] < 1:
             raise iterations_value.error(f"{iterations_value.shown} must be at least 1")
+        if extra["max_iterations"] > limits.MAX_ITERATIONS:
+            raise iterations_value.error(f"{iterations_value.shown} is more than {limits.MAX_ITERATIONS} iterations")
     return SolverSpec(
         element_length=element_length,
         dt=dt,
         duration=math.inf if live else duration,
         scheme=scheme,
         refine=refine,
-        output_interval=DEFAULT_OUTPUT_STEPS * dt if output_interval is None else output_interval,
+        output_interval=output_interval,
         tolerance=float(extra.get("tolerance", SolverSpec.tolerance)),
         max_iterations=int(extra.get("max_iterations", SolverSpec.max_iterations)),
     )
 
 
-def _refine(value: _Value, duration: float) -> tuple[RefineWindow, ...]:
+def _check_steps(
+    dt_value: _Value, base_steps: float, refine: tuple[RefineWindow, ...], refine_value: _Value | None
+) -> None:
+    """The run's step count (duration/dt plus each refine window's extra steps) within :data:`MAX_STEPS`."""
+    steps = base_steps
+    culprit = dt_value
+    windows = [] if refine_value is None else refine_value.sequence()
+    for window, item in zip(refine, windows, strict=True):
+        steps += (window.end - window.start) / window.dt
+        if steps > limits.MAX_STEPS:
+            culprit = item.mapping({"from", "to", "dt"}).require("dt")
+            break
+    if steps > limits.MAX_STEPS:
+        message = f"{culprit.shown} makes the run {steps:.3g} steps, more than {limits.MAX_STEPS:.3g}"
+        raise culprit.error(message)
+
+
+def _refine(value: _Value, duration: float, *, dt: float) -> tuple[RefineWindow, ...]:
     windows: list[RefineWindow] = []
     for item in value.sequence():
         window = item.mapping({"from", "to", "dt"})
@@ -833,7 +1276,11 @@ def _refine(value: _Value, duration: float) -> tuple[RefineWindow, ...]:
             raise end_value.error(f"{end_value.shown} is past solver.duration")
         if windows and start < windows[-1].end:
             raise start_value.error(f"{start_value.shown} overlaps the window before (windows in time order)")
-        windows.append(RefineWindow(start=start, end=end, dt=_positive(window.require("dt"), Dimension.TIME)))
+        dt_value = window.require("dt")
+        window_dt = _positive(dt_value, Dimension.TIME, low=_DT)
+        if window_dt > dt:
+            raise dt_value.error(f"{dt_value.shown} is larger than solver.dt: a refine window only makes steps smaller")
+        windows.append(RefineWindow(start=start, end=end, dt=window_dt))
     return tuple(windows)
 
 
@@ -864,7 +1311,7 @@ def _check_names(sections: tuple[tuple[Section, _Value | None], ...], probes: tu
         seen[name] = value.line
 
 
-# --- the whole file ---------------------------------------------------------------------------------
+# --- the file and its YAML --------------------------------------------------------------------------
 
 _TOP_KEYS = (
     "name",
@@ -880,8 +1327,138 @@ _TOP_KEYS = (
 )
 
 
+class _Unreadable(Exception):
+    """A file that is not a readable, regular, small enough UTF-8 text (``line`` where known)."""
+
+    def __init__(self, message: str, line: int | None = None) -> None:
+        super().__init__(message)
+        self.line = line
+
+
+def _file_kind(mode: int) -> str:
+    kinds = (
+        (stat.S_ISDIR, "a directory"),
+        (stat.S_ISFIFO, "a FIFO (named pipe)"),
+        (stat.S_ISCHR, "a character device"),
+        (stat.S_ISBLK, "a block device"),
+        (stat.S_ISSOCK, "a socket"),
+    )
+    return next((text for test, text in kinds if test(mode)), "not a regular file")
+
+
+def _read_text(path: Path, *, limit: int) -> str:
+    """The text of the regular file ``path`` (UTF-8, a BOM dropped) of at most ``limit`` bytes.
+
+    Devices, FIFOs, sockets and folders are refused from ``stat`` before any open; the open itself
+    is non-blocking and checked again with ``fstat`` (the path may change in between), and at most
+    ``limit + 1`` bytes are read, so nothing here can hang or fill the memory.
+    """
+    try:
+        info = os.stat(path)
+    except FileNotFoundError as error:
+        raise _Unreadable("no such file") from error
+    except (OSError, ValueError) as error:
+        raise _Unreadable(str(getattr(error, "strerror", None) or error)) from error
+    if not stat.S_ISREG(info.st_mode):
+        raise _Unreadable(f"it is {_file_kind(info.st_mode)}, not a regular file")
+    if info.st_size > limit:
+        raise _Unreadable(f"it is {info.st_size:,} bytes, more than the {limit:,} allowed")
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0) | getattr(os, "O_NOCTTY", 0)
+    try:
+        descriptor = os.open(path, flags)
+        with os.fdopen(descriptor, "rb") as handle:
+            mode = os.fstat(handle.fileno()).st_mode
+            if not stat.S_ISREG(mode):
+                raise _Unreadable(f"it is {_file_kind(mode)}, not a regular file")
+            data = handle.read(limit + 1)
+    except OSError as error:
+        raise _Unreadable(str(error.strerror or error)) from error
+    if len(data) > limit:
+        raise _Unreadable(f"it is more than the {limit:,} bytes allowed")
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as error:
+        line = data[: error.start].count(b"\n") + 1
+        raise _Unreadable(f"not UTF-8 text (byte 0x{data[error.start]:02x})", line) from error
+
+
+_TAG_PREFIX = "tag:yaml.org,2002:"
+
+
+@dataclass
+class _Frame:
+    """An open mapping or list while scanning the YAML events (for the key path of a message)."""
+
+    path: str
+    is_mapping: bool
+    anchor: str | None
+    start_count: int
+    expect_key: bool = True
+    key: str = "?"
+    index: int = 0
+
+
+def _event_path(frames: list[_Frame], event: yaml.NodeEvent) -> str:
+    """The dotted key path of the node an event starts (a key is reported at its mapping)."""
+    if not frames:
+        return ""
+    frame = frames[-1]
+    if frame.is_mapping:
+        if frame.expect_key:
+            frame.expect_key = False
+            frame.key = _shorten(str(event.value)) if isinstance(event, yaml.ScalarEvent) else "?"
+            return frame.path
+        frame.expect_key = True
+        return f"{frame.path}.{frame.key}" if frame.path else frame.key
+    frame.index += 1
+    return f"{frame.path}[{frame.index - 1}]"
+
+
+def _scan(text: str, source: _Source) -> None:
+    """Refuse, from the YAML event stream and before composing, what would crash or exhaust PyYAML's
+    composer or this loader: explicit tags (``!!int``, ``!!python/...``, ``!x``), nesting deeper than
+    :data:`~athena_ros.limits.MAX_YAML_DEPTH` (the composer recurses) and more than
+    :data:`~athena_ros.limits.MAX_YAML_NODES` values with aliases counted as what they repeat (an
+    alias bomb), and an alias inside its own anchor."""
+    frames: list[_Frame] = []
+    sizes: dict[str, int] = {}
+    count = 0
+    for event in yaml.parse(text, Loader=yaml.SafeLoader):
+        if isinstance(event, yaml.CollectionEndEvent):
+            frame = frames.pop()
+            if frame.anchor is not None:
+                sizes[frame.anchor] = count - frame.start_count
+            continue
+        if not isinstance(event, yaml.NodeEvent):
+            continue
+        line = 1 if event.start_mark is None else int(event.start_mark.line) + 1
+        path = _shorten(_event_path(frames, event))
+        tag = getattr(event, "tag", None)
+        if tag is not None:
+            shown = tag.replace(_TAG_PREFIX, "!!")
+            raise source.error(line, path, f"the YAML tag {shown} is not supported; write the value without it")
+        if isinstance(event, yaml.AliasEvent):
+            if any(frame.anchor == event.anchor for frame in frames):
+                raise source.error(line, path, f"the alias *{event.anchor} refers to its own anchor")
+            count += sizes.get(str(event.anchor), 1)
+        else:
+            count += 1
+        if count > limits.MAX_YAML_NODES:
+            message = f"more than {limits.MAX_YAML_NODES:,} YAML values (aliases counted as what they repeat)"
+            raise source.error(line, path, message)
+        if isinstance(event, yaml.ScalarEvent) and event.anchor is not None:
+            sizes[event.anchor] = 1
+        if isinstance(event, yaml.CollectionStartEvent):
+            if len(frames) >= limits.MAX_YAML_DEPTH:
+                message = f"nested more than {limits.MAX_YAML_DEPTH} levels deep (a scenario needs about six)"
+                raise source.error(line, path, message)
+            is_mapping = isinstance(event, yaml.MappingStartEvent)
+            frames.append(_Frame(path=path, is_mapping=is_mapping, anchor=event.anchor, start_count=count - 1))
+
+
 def _compose(text: str, source: _Source) -> yaml.Node:
     try:
+        _scan(text, source)
         root = yaml.compose(text, Loader=yaml.SafeLoader)
     except yaml.MarkedYAMLError as error:
         mark = error.problem_mark or error.context_mark
@@ -891,6 +1468,9 @@ def _compose(text: str, source: _Source) -> yaml.Node:
         if error.context and error.context_mark is not None:
             detail += f" ({error.context} that starts at line {error.context_mark.line + 1})"
         raise source.error(line, "", f"malformed YAML: {detail}") from error
+    except yaml.reader.ReaderError as error:
+        line = text[: error.position].count("\n") + 1
+        raise source.error(line, "", f"malformed YAML: {error.reason} (character #x{error.character:x})") from error
     except yaml.YAMLError as error:
         raise source.error(1, "", f"malformed YAML: {error}") from error
     if root is None:
@@ -904,9 +1484,9 @@ def _parse(text: str, source: _Source, *, default_name: str, path: Path | None, 
     name_value = top.get("name")
     name = default_name if name_value is None else name_value.text()
     well_value = top.require("well")
-    well, depth_line = _well(well_value)
+    well, depth_line, hole_value = _well(well_value)
     string_value = top.require("string")
-    sections = _string(string_value)
+    sections = _string(string_value, _Hole(well.hole_diameter, hole_value))
     string = tuple(section for section, _ in sections)
     string_length = sum(section.length for section in string)
     if string_length > well.depth * (1.0 + 1e-12):
@@ -924,7 +1504,7 @@ def _parse(text: str, source: _Source, *, default_name: str, path: Path | None, 
         name=name,
         well=well,
         string=string,
-        solver=_solver(top.require("solver"), live=live),
+        solver=_solver(top.require("solver"), live=live, string=string),
         bottom=BottomSpec() if bottom_value is None else _bottom(bottom_value),
         surface=SurfaceSpec() if surface_value is None else _surface(surface_value, live=live),
         friction=None if friction_value is None else _friction(friction_value),
@@ -935,6 +1515,26 @@ def _parse(text: str, source: _Source, *, default_name: str, path: Path | None, 
     )
 
 
+def _parse_guarded(text: str, source: _Source, *, default_name: str, path: Path | None, live: bool) -> Scenario:
+    """:func:`_parse`, with the guarantee that it raises nothing but a one-line :class:`ScenarioError`.
+
+    Every known cause of a failure is checked for where it arises; this is the last resort for an
+    unknown one, reported at the value read last (file, line, key), raised from the cause.
+    """
+    try:
+        return _parse(text, source, default_name=default_name, path=path, live=live)
+    except AthenaError as error:
+        if "\n" in str(error) or "\r" in str(error):
+            raise type(error)(_one_line(str(error))) from error
+        if isinstance(error, ScenarioError):
+            raise
+        raise ScenarioError(source.locate(source.cursor.line, source.cursor.path, str(error))) from error
+    except Exception as error:  # the last resort of the docstring: every other failure, as one line
+        reason = _one_line(str(error)) or "no detail"
+        message = f"cannot read this value ({type(error).__name__}: {_shorten(reason)})"
+        raise source.error(source.cursor.line, source.cursor.path, message) from error
+
+
 def parse_scenario(
     text: str, *, source: str = "<string>", base_dir: Path | None = None, live: bool = False
 ) -> Scenario:
@@ -943,7 +1543,7 @@ def parse_scenario(
     ``live``: see :func:`load_scenario`."""
     default_name = "scenario" if source == "<string>" else Path(source).stem
     where = _Source(name=source, base_dir=Path.cwd() if base_dir is None else base_dir)
-    return _parse(text, where, default_name=default_name, path=None, live=live)
+    return _parse_guarded(text.removeprefix("\ufeff"), where, default_name=default_name, path=None, live=live)
 
 
 #: Same as :func:`parse_scenario` (the name tests use).
@@ -959,10 +1559,11 @@ def load_scenario(path: str | os.PathLike[str], *, live: bool = False) -> Scenar
     """
     file = Path(path)
     try:
-        text = file.read_text(encoding="utf-8")
-    except FileNotFoundError as error:
-        raise ScenarioError(f"{os.fspath(path)}: no such scenario file") from error
-    except (OSError, UnicodeDecodeError) as error:
-        raise ScenarioError(f"{os.fspath(path)}: cannot read the scenario file: {error}") from error
-    where = _Source(name=os.fspath(path), base_dir=file.parent)
-    return _parse(text, where, default_name=file.stem, path=file, live=live)
+        text = _read_text(file, limit=limits.MAX_SCENARIO_BYTES)
+    except _Unreadable as problem:
+        if str(problem) == "no such file":
+            raise ScenarioError(f"{os.fspath(path)}: no such scenario file") from problem
+        where = f"{os.fspath(path)}:{problem.line}" if problem.line else os.fspath(path)
+        raise ScenarioError(f"{where}: cannot read the scenario file: {problem}") from problem
+    source = _Source(name=os.fspath(path), base_dir=file.parent)
+    return _parse_guarded(text, source, default_name=file.stem, path=file, live=live)

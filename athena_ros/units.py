@@ -15,7 +15,7 @@ string ``"NUMBER UNIT"`` (``"10000 ft"``, ``"0.321 lb/ft"``, ``"12 ppg"``,
   ``lb`` (``klbf`` for ``klb``) makes it fit is the rewrite taken.  In a
   mass-density slot ``lb`` stays pound-mass; ``ppg`` is pounds (mass) per US
   gallon.  ``kft`` is 1000 ft, ``kip`` 1000 lbf; ``ft-lbf`` is read as
-  ``ft*lbf``.
+  ``ft*lbf``.  ``usft`` is the US survey foot (1200/3937 m), as survey exports write it.
 * Angles are the one exception to "bare number = SI": a bare angle is in
   **degrees** (scenario.md writes survey stations that way); ``"0.1 rad"``
   and ``"5 deg"`` work too.  :data:`Dimension.FORCE_WEIGHT` (a tool's
@@ -51,6 +51,8 @@ from athena_ros.errors import UnitError
 ureg: Final[pint.UnitRegistry[Any]] = pint.UnitRegistry()
 ureg.define("pound_per_gallon = pound / gallon = ppg")
 ureg.define("pound_mass = pound = lbm")
+# Survey exports write the US survey foot "usft"; pint alone reads it as a micro-"sft".
+ureg.define("@alias survey_foot = usft")
 
 
 class Dimension(enum.Enum):
@@ -144,6 +146,10 @@ _UNIT_CHARS = re.compile(r"[A-Za-z_0-9\s*/^()\-]*")
 _POWER = re.compile(r"(?:\^|\*\*)\s*\(?\s*[-+]?\d+(?:\.\d+)?\s*\)?")
 _LEADING_ONE = re.compile(r"^\s*1\s*/")
 _NAME_DIGITS = re.compile(r"[A-Za-z_]\w*")
+#: A longer unit text is no unit (and pint's parser is not asked about it).
+_MAX_UNIT_CHARS = 64
+#: Values longer than this are shortened in messages.
+_SHOWN_CHARS = 48
 
 
 @functools.cache
@@ -177,7 +183,8 @@ def _parse_unit_expression(text: str, *, shown: str, where: str, dimension: Dime
     if not text:
         return ureg.Quantity(1.0, SLOTS[dimension].bare_unit or SLOTS[dimension].si)
     bare = _NAME_DIGITS.sub("", _LEADING_ONE.sub("", _POWER.sub("", text)))
-    if not _UNIT_CHARS.fullmatch(text) or any(character.isdigit() for character in bare):
+    too_long = len(text) > _MAX_UNIT_CHARS
+    if too_long or not _UNIT_CHARS.fullmatch(text) or any(character.isdigit() for character in bare):
         message = f"{where}: {shown} has an unknown unit {text!r} {_example(dimension)}"
         raise UnitError(message)
     try:
@@ -194,12 +201,12 @@ def _parse_unit_expression(text: str, *, shown: str, where: str, dimension: Dime
 
 def _to_quantity(text: str, dimension: Dimension, *, where: str) -> tuple[float, pint.Quantity[Any]]:
     """Split ``"NUMBER UNIT"`` and read the unit, with the ``lb`` → ``lbf`` habit where it applies."""
-    shown = f'"{text}"'
+    shown = f'"{text}"' if len(text) <= _SHOWN_CHARS else f'"{text[: _SHOWN_CHARS - 1]}…"'
     match = _NUMBER.fullmatch(text)
     if match is None:
         message = f'{where}: {shown} is not a quantity; write "NUMBER UNIT" {_example(dimension)}'
         raise UnitError(message)
-    number = float(match.group(1))
+    number = float(match.group(1))  # "1e999" is inf: refused by parse_quantity's finite check
     unit_text = match.group(2)
     unit = _parse_unit_expression(unit_text, shown=shown, where=where, dimension=dimension)
     if not _fits(unit, dimension) and SLOTS[dimension].lb_is_force and _LB_TOKEN.search(unit_text):
@@ -229,8 +236,12 @@ def parse_quantity(value: object, dimension: Dimension, *, where: str) -> float:
         number, unit = _to_quantity(value, dimension, where=where)
         shown = f'"{value}"'
     else:
-        number, unit = float(value), ureg.Quantity(1.0, slot.bare_unit or slot.si)
-        shown = repr(value)
+        shown = repr(value) if len(repr(value)) <= 40 else f"{repr(value)[:39]}…"
+        try:
+            number = float(value)
+        except OverflowError:  # an int beyond float range (10**400)
+            raise UnitError(f"{where}: {shown} is too large a number") from None
+        unit = ureg.Quantity(1.0, slot.bare_unit or slot.si)
     if dimension is Dimension.FORCE_WEIGHT and unit.dimensionality == _dimensionality("kg"):
         unit = unit * ureg.Quantity(1.0, "g_0")
     si_value = number * float(unit.to(slot.si).magnitude)
