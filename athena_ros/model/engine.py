@@ -36,9 +36,15 @@ displacements are relative to t = 0.
 
 ``initial: steady`` solves the FE equations at rest with every contact node
 sliding in the direction of the t = 0 surface motion (μ_d·N opposing it, N
-iterated with T): the same sliding equilibrium that
+iterated with T), with the viscous drag of that motion and the bit torque as
+the step applies it: the same sliding equilibrium that
 :func:`athena_ros.model.steady.solve_steady` integrates from the bit up, so the
-dynamic run starts without a transient (test_steady_vs_dynamic checks the two).
+dynamic run starts without a transient (test_steady_vs_dynamic checks the two,
+test_steady_rotation that the start holds to 1e-3 for 2 s).  The history rows
+are the uniform motion, so the first step sees the same velocities and no
+acceleration.  The torsional static solve regularises only what is singular
+(cable nodes, a torque-carrying piece hanging on cable); a fixed point that
+does not converge raises :class:`ConvergenceError`.
 
 Friction of a sliding node acts with magnitude μ_d·N against its direction of
 motion at the start of the step (or, right after a slip, against the hold
@@ -87,6 +93,8 @@ BoolArray = NDArray[np.bool_]
 HOLD_FACTOR = 1e6
 #: Below this bottom speed (rad/s) a bit torque is applied as a linear (viscous) law, to avoid chatter.
 BIT_TORQUE_REFERENCE_SPEED = 0.1
+#: Fixed-point iterations the initial equilibrium may take (T ↔ N) before it raises.
+EQUILIBRIUM_ITERATIONS = 200
 
 
 class TopDriveMode(enum.Enum):
@@ -227,6 +235,9 @@ class Engine:
         self.hold_torsion = HOLD_FACTOR * float(self.k_torsion.max()) if self.k_torsion.max() > 0 else 1.0
         self.rotation = bool(mesh.rotation_active.any())
         self.inactive_rotation = (~mesh.rotation_active).astype(float)
+        #: Nodes the surface turns: joined to node 0 by an unbroken chain of torque-carrying elements.
+        self.driven_rotation = np.concatenate([[True], np.cumprod(self.k_torsion > 0.0).astype(bool)])
+        self.driven_rotation &= mesh.rotation_active
 
         damping = scenario.damping
         self.damping_axial = damping.viscous * mesh.node_length
@@ -325,28 +336,42 @@ class Engine:
         return nodes
 
     def _initial_state(self) -> State:
-        """Static equilibrium (``rest``) or steady motion (``steady``) at t = 0 (scenario.md "Initial state")."""
+        """Static equilibrium (``rest``) or steady motion (``steady``) at t = 0 (scenario.md "Initial state").
+
+        ``steady``: every node moves with the surface's axial velocity V and,
+        where the surface turns it, its rotary speed ω.  The history rows are
+        that uniform motion (``u_{−k} = u₀ − k·dt·V``, ``θ_{−k} = θ₀ − k·dt·ω``),
+        so every scheme reads v = V, ω and zero acceleration at t = 0; the
+        forces are the equilibrium of :meth:`_equilibrium` with the loads of
+        that motion (μ_d·N against the sliding direction, the viscous drag B·v,
+        the bit torque as the step applies it at ω).  The first step then
+        finds the same forces and the start holds.
+        """
         scenario = self.scenario
         n1 = self.mesh.n_nodes
         steady = scenario.initial is InitialState.STEADY
         velocity = profile_value(scenario.surface.velocity, 0.0) if steady else 0.0
         rotary = profile_value(scenario.surface.rotary_speed, 0.0) if steady else 0.0
         radius = self.mesh.node_radius
+        turning = rotary * self.driven_rotation  # (n+1,) rad/s: what the surface turns
         direction = np.zeros((n1, 2))
         if steady and (velocity != 0.0 or rotary != 0.0):
             vx = np.full(n1, velocity)
-            vt = rotary * radius * self.mesh.rotation_active
+            vt = turning * radius
             norm = np.hypot(vx, vt)
             moving = norm > 0
             direction[moving, 0] = vx[moving] / norm[moving]
             direction[moving, 1] = vt[moving] / norm[moving]
         bit_torque = scenario.bottom.bit_torque or 0.0
-        static_bit = -bit_torque * np.sign(rotary) if steady else 0.0
-        u0, theta0, tension, torque, normal = self._equilibrium(direction, static_bit)
+        omega_bit = float(turning[-1])
+        # The step's bit law (τ = −T_bit·ω/max(|ω|, ω_ref)) at the steady bit speed.
+        static_bit = -bit_torque * omega_bit / max(abs(omega_bit), BIT_TORQUE_REFERENCE_SPEED) if steady else 0.0
+        drag = (self.damping_axial * velocity, self.damping_torsion * turning)
+        u0, theta0, tension, torque, normal = self._equilibrium(direction, static_bit, drag)
         dt = scenario.solver.dt
         history = np.arange(3)[:, None] * dt
         u = u0[None, :] - history * velocity
-        theta = theta0[None, :] - history * rotary * self.mesh.rotation_active
+        theta = theta0[None, :] - history * turning
         friction_possible = self.friction_on and not steady
         stuck = (normal > 0.0) & friction_possible
         stuck[0] = False
@@ -388,12 +413,30 @@ class Engine:
         )
 
     def _equilibrium(
-        self, direction: FloatArray, bit_torque: float
+        self,
+        direction: FloatArray,
+        bit_torque: float,
+        drag: tuple[FloatArray | float, FloatArray | float] = (0.0, 0.0),
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
         """Static (or steady-sliding) equilibrium with the surface held at 0 and the bottom free.
 
-        Sliding nodes (``direction`` ≠ 0) carry dynamic friction μ_d·N(T) against
-        their direction; N depends on T, so iterate (fixed point).
+        Axially ``K·u = W − μ_d·N(T)·d_ax − B·V`` and in rotation
+        ``K_r·θ = −μ_d·N·r·d_tan − B_r·ω + τ_bit`` (``drag`` = (B·V, B_r·ω), the
+        viscous forces of the steady motion).  Sliding nodes (``direction`` ≠ 0)
+        carry dynamic friction μ_d·N(T) against their direction; N depends on
+        T, so the axial solve is a fixed point, iterated until the displacement
+        changes by less than ``1e-9 m + 1e-12·|u|``; if it does not within
+        :data:`EQUILIBRIUM_ITERATIONS` it raises :class:`ConvergenceError`
+        rather than starting the run from a state that is not an equilibrium.
+
+        The torsional solve has node 0 held by the surface hold spring and is
+        regular wherever the surface's chain of torque-carrying elements
+        reaches.  Only what is singular is regularised: nodes that carry no
+        torque (cable) get a unit diagonal and no load, and a torque-carrying
+        piece that hangs on cable (a tool below a wireline: nothing turns it)
+        is held at θ = 0 by the hold spring with no load.  No spring to ground
+        touches the driven string, so the torque it carries is exactly the
+        load below (a spring on every node would leak torque to ground: ~n²).
         """
         mesh = self.mesh
         n1 = mesh.n_nodes
@@ -403,11 +446,13 @@ class Engine:
         tension = np.zeros(mesh.n_elements)
         normal = np.zeros(n1)
         u = np.zeros(n1)
-        for _ in range(50):
+        axial_drag, torsion_drag = drag
+        change = math.inf
+        for _ in range(EQUILIBRIUM_ITERATIONS):
             node_tension = _node_values(tension)
             normal = self.contact.normal_force(node_tension) if self.friction_on else np.zeros(n1)
             friction = self.mu_dynamic * normal
-            rhs = self.gravity - friction * direction[:, 0]
+            rhs = self.gravity - friction * direction[:, 0] - axial_drag
             accel_mode = (
                 accelerator_mode(self.accelerator_model, float(u[self.accelerator_model.element + 1]
                                                                - u[self.accelerator_model.element]))
@@ -419,18 +464,29 @@ class Engine:
             tension_new = self._element_tension(u_new, None, accel_mode)
             change = float(np.max(np.abs(u_new - u)))
             u, tension = u_new, tension_new
-            if change < 1e-9:
+            if not (math.isfinite(change) and change < 1e3 * self.scenario.string_length):
                 break
+            if change < 1e-9 + 1e-12 * float(np.max(np.abs(u))):
+                break
+        else:
+            change = math.nan
+        if not change < 1e-9 + 1e-12 * float(np.max(np.abs(u))):
+            raise ConvergenceError(
+                f"the initial equilibrium (initial: {self.scenario.initial.value}) did not converge in "
+                f"{EQUILIBRIUM_ITERATIONS} iterations: wall contact and tension feed each other without a "
+                "fixed point (a string pushed into lock-up?); try initial: rest, less friction or a lighter string"
+            )
         theta = np.zeros(n1)
         torque = np.zeros(mesh.n_elements)
         if self.rotation:
             lo_r, di_r, up_r = (b.copy() for b in self.torsion_bands)
-            # A tool hanging on cable is free in rotation: regularise so the static solve is not singular.
-            di_r = di_r + self.inactive_rotation + 1e-12 * self.hold_torsion
+            driven = self.driven_rotation
+            floating = mesh.rotation_active & ~driven
+            di_r = di_r + self.inactive_rotation + floating * self.hold_torsion
             di_r[0] += self.hold_torsion
-            rhs_r = -self.mu_dynamic * normal * mesh.node_radius * direction[:, 1]
+            rhs_r = -self.mu_dynamic * normal * mesh.node_radius * direction[:, 1] - torsion_drag
             rhs_r[-1] += bit_torque
-            theta = solve_tridiagonal(lo_r, di_r, up_r, rhs_r * mesh.rotation_active)
+            theta = solve_tridiagonal(lo_r, di_r, up_r, rhs_r * driven)
             torque = self.k_torsion * (theta[:-1] - theta[1:])
         return u, theta, tension, torque, normal
 
