@@ -23,6 +23,9 @@
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>domain_coordinator</exec_depend>    <!-- athena demo: a free ROS_DOMAIN_ID -->
+  <exec_depend>launch</exec_depend>                <!-- launch/twin.launch.py -->
+  <exec_depend>launch_ros</exec_depend>
+  <exec_depend>ros2launch</exec_depend>            <!-- the `ros2 launch` verb -->
 
   <!-- Python -->
   <exec_depend>python3-numpy</exec_depend>

@@ -71,7 +71,7 @@ case $where in
   *) fail "import: athena_ros comes from $where, not from the venv" ;;
 esac
 share=$venv/share/athena_ros
-for f in package.xml config/twin.yaml "$SCENARIO" config/bags/demo_surface_motion/metadata.yaml; do
+for f in package.xml launch/twin.launch.py config/twin.yaml "$SCENARIO" config/bags/demo_surface_motion/metadata.yaml; do
   [ -f "$share/$f" ] || fail "data_files: share/athena_ros/$f is not installed"
 done
 [ -f "$venv/share/ament_index/resource_index/packages/athena_ros" ] \

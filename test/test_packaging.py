@@ -84,6 +84,7 @@ DEPENDENCIES: dict[str, Dependency] = {
 
 #: Declared although nothing imports them, and why.
 NOT_IMPORTED: dict[str, str] = {
+    "ros2launch": "provides the `ros2 launch` verb that runs launch/twin.launch.py",
     "python3-pytest-timeout": "the pytest plugin behind setup.cfg's `timeout = 300`",
 }
 #: Requirements of setup.py that nothing imports, and why.
@@ -283,7 +284,7 @@ def test_data_files_install_config_launch_and_the_ament_marker(setup_kwargs: dic
     assert installed["share/ament_index/resource_index/packages/athena_ros"] == "resource/athena_ros"
     assert (REPO / "resource" / "athena_ros").is_file()
     assert installed["share/athena_ros/package.xml"] == "package.xml"
-    for folder in ("config",):
+    for folder in ("config", "launch"):
         files = list(_files_under(folder))
         assert files, f"{folder}/ is empty"
         for source in files:
