@@ -37,7 +37,6 @@ from athena_ros.model.steady import (
     Operation,
     bottom_of_string,
     broomstick,
-    kernel_normal_force,
     solve_steady,
     steady_for_motion,
     steady_model,
@@ -245,20 +244,33 @@ def _curved_case(element_length: float = 10.0) -> Scenario:
     return scenario(well, (pipe(1000.0), tool, pipe(1184.76)), element_length, 0.25)
 
 
-def test_kernel_normal_force_is_the_contact_models() -> None:
-    """The recursion's per-node normal force equals ContactModel.normal_force to 1e-12 for random
-    tensions spanning tension, sinusoidal and helical compression (so the two laws cannot drift)."""
+def test_compiled_normal_force_is_the_documented_law() -> None:
+    """The compiled contact kernel (shared by the steady recursion and the dynamic model) equals a
+    plain numpy transcription of contact.py's law, ``Σ_p |W_i·(Δs_p/ΔL_i)·ĝ⊥_p + T·Δt̂_p|`` over
+    each node's pieces plus buckling (r_c·F²/(4EI), half when sinusoidal) and tool bending, to
+    1e-12 for random tensions spanning tension, sinusoidal and helical compression."""
     model = steady_model(_curved_case())
-    contact = model.contact
+    contact, geometry, mesh = model.contact, model.geometry, model.mesh
     assert contact.tool_bending_force.max() > 0.0
+    assert np.any(np.diff(geometry.piece_offset) > 1)  # some shares hold a survey station
     rng = np.random.default_rng(7)
     finite_fh = np.where(np.isfinite(contact.helical_load), contact.helical_load, 1e5)
-    tension = rng.uniform(-3.0, 1.0, model.mesh.n_nodes) * finite_fh
+    tension = rng.uniform(-3.0, 1.0, mesh.n_nodes) * finite_fh
     states = contact.buckling_state(tension)
     assert np.count_nonzero(states == BucklingState.SINUSOIDAL) > 5
     assert np.count_nonzero(states == BucklingState.HELICAL) > 5
-    kernel = kernel_normal_force(contact, tension)
-    np.testing.assert_allclose(kernel, contact.normal_force(tension), rtol=1e-12)
+
+    node = geometry.piece_node
+    share = np.bincount(node, weights=geometry.piece_length)
+    weight = (mesh.node_buoyed_weight[node] * geometry.piece_length / share[node])[:, None]
+    vector = weight * geometry.piece_gravity_normal + tension[node, None] * geometry.piece_delta_tangent
+    expected = np.bincount(node, weights=np.linalg.norm(vector, axis=1))
+    compression = np.maximum(-tension, 0.0)
+    factor = np.where(states == BucklingState.HELICAL, 0.25, np.where(states == BucklingState.SINUSOIDAL, 0.125, 0.0))
+    bending = np.where(contact.bending_stiffness > 0, contact.bending_stiffness, 1.0)
+    expected += factor * contact.clearance * compression**2 / bending * mesh.node_length
+    expected += contact.tool_bending_force
+    np.testing.assert_allclose(contact.normal_force(tension), expected, rtol=1e-12)
 
 
 @pytest.mark.parametrize(

@@ -25,9 +25,12 @@ adds to the tension, tripping in it subtracts, and pure rotation (v_ax = 0)
 gives no axial drag and the full torque.  Where nothing slides (|v_i| = 0,
 the ``static`` operation) there is no friction: the friction-free weight.
 
-**Normal force.**  N_i is :meth:`ContactModel.normal_force` of the node's
-tension, ``|W_i·ĝ⊥_i + T·Δt̂_i| + buckling + tool bending``, evaluated at the
-node tension of the dynamic model's convention: **the tension of the element
+**Normal force.**  N_i is the contact law of contact.py (one compiled kernel,
+:func:`~athena_ros.model.contact.node_normal_force`, shared with the dynamic
+model's :meth:`ContactModel.normal_force`) at the node's tension,
+``Σ_p |W_i·(Δs_p/ΔL_i)·ĝ⊥_p + T·Δt̂_p| + buckling + tool bending`` over the pieces
+of the node's share of hole (so a tortuous hole's capstan is kept whatever the
+element length), evaluated at the node tension of the dynamic model's convention: **the tension of the element
 above the node** (node 0 takes element 0's).  So the tension of the element
 above node i appears on both sides and each node is an implicit scalar
 equation ``g(T) = T − c − k·N_i(T) = 0`` (c = T_b + W_i cos I_i, k = μ·a_i),
@@ -41,7 +44,10 @@ balances it.  With this convention the steady state is an exact sliding
 equilibrium of the dynamic model's discrete equations (the steady start of
 ``initial: steady``).  It makes the capstan product ``Π 1/(1 − μ·|Δt̂_i|)``
 first-order accurate in the element length: a 90° bend at μ = 0.3 with 5 m
-elements on a 318 m radius is 0.11% above ``e^(μ·Δφ)`` (0.22% at 10 m).
+elements on a 318 m radius is 0.11% above ``e^(μ·Δφ)`` (0.22% at 10 m); an
+8,000 ft pipe pulled out of a vertical hole with a 0.5°/100 ft helical
+tortuosity (μ 0.25) is 0.31% above the continuous soft-string drag at 12.5 ft
+elements, 0.62% at 25 ft and 2.5% at 100 ft (test_tortuosity.py).
 
 **Lockup.**  Pushing a string in compression (tripping in), the helical
 buckling contact ``r_c·F²/(4EI)`` grows faster than the compression can be
@@ -76,7 +82,13 @@ from numpy.typing import ArrayLike, NDArray
 from athena_ros.errors import InputError
 from athena_ros.model import si
 from athena_ros.model.config import Scenario, Section
-from athena_ros.model.contact import BucklingState, ContactModel, build_contact_model
+from athena_ros.model.contact import (
+    BucklingState,
+    ContactArrays,
+    ContactModel,
+    build_contact_model,
+    node_normal_force,
+)
 from athena_ros.model.mesh import Mesh, build_mesh
 from athena_ros.model.well import NodeGeometry, WellPath, node_geometry
 
@@ -190,82 +202,33 @@ class BroomstickResult:
 
 
 @numba.njit(cache=True)
-def _normal_force(
-    i: int,
-    tension: float,
-    gravity_normal: FloatArray,
-    delta_tangent: FloatArray,
-    node_length: FloatArray,
-    bending_stiffness: FloatArray,
-    clearance: FloatArray,
-    sinusoidal_load: FloatArray,
-    helical_load: FloatArray,
-    tool_force: FloatArray,
-) -> tuple[float, float]:
-    """(N_i, dN_i/dT) at node tension T: the formula of :meth:`ContactModel.normal_force`, for one node.
+def _node_tension(i: int, c0: float, k: float, c: ContactArrays) -> tuple[float, bool]:
+    """The root T of ``g(T) = T − c0 − k·N_i(T)`` nearest c0, and False where there is none (lockup).
 
-    ``N = |W·ĝ⊥ + T·Δt̂| + ΔL·share·r_c·F²/EI + N_tool`` with F = max(0, −T) and
-    share 0.125 (F > F_s) or 0.25 (F > F_h); the slope is taken on the current branch.
-    """
-    vx = gravity_normal[i, 0] + tension * delta_tangent[i, 0]
-    vy = gravity_normal[i, 1] + tension * delta_tangent[i, 1]
-    vz = gravity_normal[i, 2] + tension * delta_tangent[i, 2]
-    normal = math.sqrt(vx * vx + vy * vy + vz * vz)
-    slope = 0.0
-    if normal > 0.0:
-        slope = (vx * delta_tangent[i, 0] + vy * delta_tangent[i, 1] + vz * delta_tangent[i, 2]) / normal
-    compression = max(-tension, 0.0)
-    if compression > sinusoidal_load[i]:
-        share = 0.25 if compression > helical_load[i] else 0.125
-        extra = share * clearance[i] * compression**2 / bending_stiffness[i]
-        normal = normal + extra * node_length[i]
-        slope -= 2.0 * share * clearance[i] * compression / bending_stiffness[i] * node_length[i]
-    return normal + tool_force[i], slope
-
-
-@numba.njit(cache=True)
-def _node_tension(
-    i: int,
-    c: float,
-    k: float,
-    gravity_normal: FloatArray,
-    delta_tangent: FloatArray,
-    node_length: FloatArray,
-    bending_stiffness: FloatArray,
-    clearance: FloatArray,
-    sinusoidal_load: FloatArray,
-    helical_load: FloatArray,
-    tool_force: FloatArray,
-) -> tuple[float, bool]:
-    """The root T of ``g(T) = T − c − k·N_i(T)`` nearest c, and False where there is none (lockup).
-
-    Newton from T = c; convexity of N_i on each buckling branch keeps the iterates
+    Newton from T = c0; convexity of N_i on each buckling branch keeps the iterates
     on one side of the root.  Pulling (k > 0) a string in compression, an iterate
     that would cross a critical load −F_h or −F_s stops there: if g ≥ 0 on the
     lighter branch at that load, the root is on the jump and T is the critical load.
     """
     if k == 0.0:
-        return c, True
-    t = c
+        return c0, True
+    t = c0
     for _ in range(_MAX_NEWTON):
-        normal, slope = _normal_force(i, t, gravity_normal, delta_tangent, node_length, bending_stiffness,
-                                      clearance, sinusoidal_load, helical_load, tool_force)
-        g = t - c - k * normal
+        normal, slope = node_normal_force(i, t, c)
+        g = t - c0 - k * normal
         g_slope = 1.0 - k * slope
         if g_slope <= 0.0:
             return t, False
         t_new = t - g / g_slope
         if k > 0.0:
-            for critical in (-helical_load[i], -sinusoidal_load[i]):
+            for critical in (-c.helical_load[i], -c.sinusoidal_load[i]):
                 if t < critical <= t_new:
-                    lighter, _ = _normal_force(i, critical, gravity_normal, delta_tangent, node_length,
-                                               bending_stiffness, clearance, sinusoidal_load, helical_load,
-                                               tool_force)
-                    if critical - c - k * lighter >= 0.0:
+                    lighter, _ = node_normal_force(i, critical, c)
+                    if critical - c0 - k * lighter >= 0.0:
                         return critical, True
                     t_new = critical
                     break
-        if abs(t_new - t) <= _NEWTON_RTOL * (abs(t_new) + abs(c) + 1.0):
+        if abs(t_new - t) <= _NEWTON_RTOL * (abs(t_new) + abs(c0) + 1.0):
             return t_new, True
         t = t_new
     return t, False
@@ -279,14 +242,7 @@ def _bit_up(
     friction: float,
     bottom_tension: float,
     bottom_torque: float,
-    gravity_normal: FloatArray,
-    delta_tangent: FloatArray,
-    node_length: FloatArray,
-    bending_stiffness: FloatArray,
-    clearance: FloatArray,
-    sinusoidal_load: FloatArray,
-    helical_load: FloatArray,
-    tool_force: FloatArray,
+    c: ContactArrays,
 ) -> tuple[FloatArray, FloatArray, float, float, int]:
     """(element tension, element torque, hook load, surface torque, lockup node or −1): the recursion."""
     n_nodes = weight_along.size
@@ -295,68 +251,19 @@ def _bit_up(
     t_below = bottom_tension
     m_below = bottom_torque
     for i in range(n_nodes - 1, 0, -1):
-        t, ok = _node_tension(i, t_below + weight_along[i], friction * axial_share[i], gravity_normal,
-                              delta_tangent, node_length, bending_stiffness, clearance, sinusoidal_load,
-                              helical_load, tool_force)
+        t, ok = _node_tension(i, t_below + weight_along[i], friction * axial_share[i], c)
         if not ok:
             return element_tension, element_torque, np.nan, np.nan, i
-        normal, _ = _normal_force(i, t, gravity_normal, delta_tangent, node_length, bending_stiffness,
-                                  clearance, sinusoidal_load, helical_load, tool_force)
+        normal, _ = node_normal_force(i, t, c)
         m = m_below + friction * torque_share[i] * normal
         element_tension[i - 1] = t
         element_torque[i - 1] = m
         t_below = t
         m_below = m
-    normal, _ = _normal_force(0, t_below, gravity_normal, delta_tangent, node_length, bending_stiffness,
-                              clearance, sinusoidal_load, helical_load, tool_force)
+    normal, _ = node_normal_force(0, t_below, c)
     hookload = t_below + weight_along[0] + friction * axial_share[0] * normal
     surface_torque = m_below + friction * torque_share[0] * normal
     return element_tension, element_torque, hookload, surface_torque, -1
-
-
-@numba.njit(cache=True)
-def _normal_forces(
-    tension: FloatArray,
-    gravity_normal: FloatArray,
-    delta_tangent: FloatArray,
-    node_length: FloatArray,
-    bending_stiffness: FloatArray,
-    clearance: FloatArray,
-    sinusoidal_load: FloatArray,
-    helical_load: FloatArray,
-    tool_force: FloatArray,
-) -> FloatArray:
-    out = np.empty(tension.size)
-    for i in range(tension.size):
-        out[i], _ = _normal_force(i, tension[i], gravity_normal, delta_tangent, node_length,
-                                  bending_stiffness, clearance, sinusoidal_load, helical_load, tool_force)
-    return out
-
-
-def _contact_arrays(contact: ContactModel) -> tuple[FloatArray, ...]:
-    return tuple(
-        np.ascontiguousarray(a, dtype=np.float64)
-        for a in (
-            contact.gravity_normal_force,
-            contact.delta_tangent,
-            contact.node_length,
-            contact.bending_stiffness,
-            contact.clearance,
-            contact.sinusoidal_load,
-            contact.helical_load,
-            contact.tool_bending_force,
-        )
-    )
-
-
-def kernel_normal_force(contact: ContactModel, tension: ArrayLike) -> FloatArray:
-    """N_i from the recursion's per-node kernel at node tensions ``tension`` (N).
-
-    The same formula as :meth:`ContactModel.normal_force`; it exists so that a
-    test can hold the two to rounding.
-    """
-    t = np.ascontiguousarray(tension, dtype=np.float64)
-    return np.asarray(_normal_forces(t, *_contact_arrays(contact)))
 
 
 # --- the solve ------------------------------------------------------------------------------------
@@ -467,7 +374,7 @@ def solve_steady(
         float(friction),
         float(bottom_tension - weight_on_bit),
         float(bottom_torque),
-        *_contact_arrays(model.contact),
+        model.contact.arrays,
     )
     tension = np.concatenate([element_tension[:1], element_tension])
     torque = np.concatenate([element_torque[:1], element_torque])

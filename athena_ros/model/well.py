@@ -186,11 +186,25 @@ class NodeGeometry:
     (``lo_0 = md_0``, ``hi_n = md_n``: end nodes own their one half-element).
 
     * ``tangent``: t̂(md_i), (n+1, 3)
-    * ``delta_tangent``: Δt̂_i = t̂(hi_i) − t̂(lo_i), (n+1, 3); the capstan normal force is T·Δt̂
+    * ``delta_tangent``: Δt̂_i = t̂(hi_i) − t̂(lo_i), (n+1, 3): the net turn of the share (the
+      coherent part of its curvature; the contact uses the pieces below, not this)
     * ``cos_inclination``: t̂·ẑ, the along-hole share of a unit downward weight
     * ``gravity_normal``: ẑ − (ẑ·t̂)t̂, the share of a unit downward weight normal to the hole, (n+1, 3)
     * ``inclination``: I at md_i (rad), for the buckling loads
-    * ``curvature``: κ̄_i = 2·arcsin(|Δt̂_i|/2)/(hi_i − lo_i), the mean curvature over the node's share (rad/m)
+    * ``curvature``: the mean curvature magnitude over the node's share, ``Σ_p β_p/(hi_i − lo_i)``
+      with β_p the turn of each piece (rad/m); on one arc it is that arc's κ, and a tortuous
+      helix keeps its curvature however long the share (the net turn would cancel it)
+
+    **Pieces.**  Each share is cut at every survey station inside it, so on a piece the
+    minimum-curvature path is one circular arc (constant κ in one plane, bend direction
+    fixed to O(β_p)).  Pieces p = 0..P−1 run top to bottom:
+
+    * ``piece_node``: the node owning piece p (non-decreasing), (P,)
+    * ``piece_offset``: index of node i's first piece, (n+1,) (node i owns
+      ``piece_offset[i]:piece_offset[i+1]``; every node owns at least one)
+    * ``piece_length``: Δs_p, m; they sum to the node's share
+    * ``piece_delta_tangent``: Δt̂_p = t̂(end) − t̂(start), (P, 3): |Δt̂_p| = 2 sin(β_p/2)
+    * ``piece_gravity_normal``: ĝ⊥ at the piece's mid-depth, (P, 3)
     """
 
     tangent: FloatArray
@@ -199,10 +213,20 @@ class NodeGeometry:
     gravity_normal: FloatArray
     inclination: FloatArray
     curvature: FloatArray
+    piece_node: NDArray[np.int64]
+    piece_offset: NDArray[np.int64]
+    piece_length: FloatArray
+    piece_delta_tangent: FloatArray
+    piece_gravity_normal: FloatArray
+
+
+def _gravity_normal(t: FloatArray) -> FloatArray:
+    """ẑ − (ẑ·t̂)t̂ for unit tangents t̂, shape (..., 3)."""
+    return np.array([0.0, 0.0, 1.0]) - t[..., 2:3] * t
 
 
 def node_geometry(path: WellPath, node_md: ArrayLike) -> NodeGeometry:
-    """Per-node tangent, tangent change, gravity components and curvature (see :class:`NodeGeometry`)."""
+    """Per-node tangent, tangent change, gravity components, curvature and pieces (see :class:`NodeGeometry`)."""
     md = np.asarray(node_md, dtype=np.float64)
     if md.ndim != 1 or md.size == 0 or np.any(np.diff(md) <= 0.0):
         raise ValueError(f"node_md must be a non-empty, strictly increasing 1-D array; got shape {md.shape}")
@@ -211,12 +235,24 @@ def node_geometry(path: WellPath, node_md: ArrayLike) -> NodeGeometry:
     t = path.tangent(md)
     delta = path.tangent(hi) - path.tangent(lo)
     share = hi - lo
-    turn = 2.0 * np.arcsin(np.minimum(np.linalg.norm(delta, axis=1) / 2.0, 1.0))
+
+    stations = path.survey.md
+    cuts = np.union1d(np.concatenate([lo, hi[-1:]]), stations[(stations > md[0]) & (stations < md[-1])])
+    if cuts.size < 2:  # a single node: one piece of zero length
+        cuts = np.array([md[0], md[0]])
+    start, end = cuts[:-1], cuts[1:]
+    piece_node = np.minimum(np.searchsorted(hi, 0.5 * (start + end)), md.size - 1).astype(np.int64)
+    piece_offset = np.searchsorted(piece_node, np.arange(md.size)).astype(np.int64)
+    cut_tangent = path.tangent(cuts)
+    piece_delta = cut_tangent[1:] - cut_tangent[:-1]
+    piece_turn = 2.0 * np.arcsin(np.minimum(np.linalg.norm(piece_delta, axis=1) / 2.0, 1.0))
+    turn = np.bincount(piece_node, weights=piece_turn, minlength=md.size)
     curvature = np.divide(turn, share, out=np.zeros_like(turn), where=share > 0.0)
     down = t[:, 2]
-    normal = np.array([0.0, 0.0, 1.0]) - down[:, None] * t
-    return NodeGeometry(tangent=t, delta_tangent=delta, cos_inclination=down, gravity_normal=normal,
-                        inclination=_angles(t)[0], curvature=curvature)
+    return NodeGeometry(tangent=t, delta_tangent=delta, cos_inclination=down, gravity_normal=_gravity_normal(t),
+                        inclination=_angles(t)[0], curvature=curvature, piece_node=piece_node,
+                        piece_offset=piece_offset, piece_length=end - start, piece_delta_tangent=piece_delta,
+                        piece_gravity_normal=_gravity_normal(path.tangent(0.5 * (start + end))))
 
 
 def _station_grid(end: float, knots: FloatArray, step: float) -> FloatArray:
