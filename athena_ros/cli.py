@@ -2,6 +2,11 @@
 
 Every :class:`~athena_ros.errors.AthenaError` becomes one clear line on stderr
 and its exit code (2 bad input, 1 a failure of the run itself); no traceback.
+Argument errors are one line too (:class:`~athena_ros.cliutil.OneLineParser`).
+Every command writes its ``--out`` folder through
+:func:`athena_ros.outdir.output_folder`: checked before the run, staged beside
+the target, moved into place only when complete, an older output replaced
+whole.
 """
 
 from __future__ import annotations
@@ -12,10 +17,13 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from athena_ros.cliutil import print_error
 from athena_ros.errors import AthenaError
 
 
 def _simulate(args: argparse.Namespace) -> int:
+    from athena_ros.bag import write_simulation_bag
+    from athena_ros.outdir import output_folder, writing
     from athena_ros.output import write_plots, write_summary, write_timeseries
     from athena_ros.scenario import load_scenario
     from athena_ros.simulate import simulate
@@ -23,19 +31,20 @@ def _simulate(args: argparse.Namespace) -> int:
 
     scenario = load_scenario(args.scenario)
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     system = UnitSystem(args.units)
-    progress = _progress_bar(scenario.name, enabled=not args.quiet)
-    try:
-        result = simulate(scenario, progress=progress)
-    finally:
-        progress.close()
-    write_timeseries(result, out / "timeseries.csv", system)
-    write_summary(result, out / "summary.json", system)
-    from athena_ros.bag import write_simulation_bag
-
-    write_simulation_bag(result, out / "run")
-    written = [] if args.no_plots else write_plots(result, out, system)
+    with output_folder(out, command="athena simulate") as staging:  # checked now; in place when complete
+        progress = _progress_bar(scenario.name, enabled=not args.quiet)
+        try:
+            result = simulate(scenario, progress=progress)
+        finally:
+            progress.close()
+        with writing(staging / "timeseries.csv"):
+            write_timeseries(result, staging / "timeseries.csv", system)
+        with writing(staging / "summary.json"):
+            write_summary(result, staging / "summary.json", system)
+        with writing(staging / "run"):
+            write_simulation_bag(result, staging / "run")
+        written = [] if args.no_plots else write_plots(result, staging, system)
     print(
         f"{scenario.name}: {result.steps} steps, {result.time[-1]:.3f} s simulated in {result.wall_seconds:.2f} s "
         f"(real-time factor {result.real_time_factor:.1f}); wrote {out / 'timeseries.csv'}, {out / 'summary.json'}, "
@@ -75,12 +84,15 @@ def _progress_bar(label: str, *, enabled: bool) -> _Progress:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="athena", description="athena_ros: digital twin of a well-intervention string")
+    from athena_ros.cliutil import OneLineParser
+
+    parser = OneLineParser(prog="athena", description="athena_ros: digital twin of a well-intervention string")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     sim = sub.add_parser("simulate", help="run a scenario offline and write timeseries.csv, summary.json, run/ and plots")
     sim.add_argument("scenario", help="scenario YAML file")
-    sim.add_argument("--out", required=True, help="output directory (created)")
+    sim.add_argument("--out", required=True,
+                     help="output folder: created, or replaced whole once the run is complete (athena_ros/outdir.py)")
     sim.add_argument("--units", choices=("si", "oilfield"), default="si", help="units of the CSV, summary and plots")
     sim.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     sim.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -109,14 +121,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         try:
             return int(module.main(argv[1:]))
         except AthenaError as error:
-            print(f"athena {argv[0]}: error: {error}", file=sys.stderr)
+            print_error(f"athena {argv[0]}", error)
             return error.exit_code
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
         return int(args.func(args))
     except AthenaError as error:
-        print(f"athena {args.command}: error: {error}", file=sys.stderr)
+        print_error(f"athena {args.command}", error)
         return error.exit_code
     except KeyboardInterrupt:
         print(f"athena {args.command}: interrupted", file=sys.stderr)

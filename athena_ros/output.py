@@ -24,6 +24,8 @@ from typing import Any
 
 import numpy as np
 
+from athena_ros.outdir import writing
+from athena_ros.plottext import literal_text, plot_text
 from athena_ros.simulate import SimulationResult
 from athena_ros.units import OUTPUT_UNITS, Quantity, UnitSystem
 
@@ -165,8 +167,63 @@ def _json_default(value: object) -> object:
     raise TypeError(f"not JSON serialisable: {value!r}")
 
 
+#: Line styles of the probes, cycled: each probe differs from its neighbours in dash, marker and
+#: width, so that probes with equal values (e.g. the surface and a section top at the surface)
+#: remain visible on top of each other.
+_PROBE_STYLES: tuple[tuple[Any, str], ...] = (
+    ("-", "o"), ("--", "s"), ("-.", "^"), (":", "D"), ((0, (5, 1, 1, 1)), "v"), ((0, (1, 1)), "P"),
+)
+
+
+def probe_style(index: int, count: int, samples: int) -> dict[str, Any]:
+    """Line keywords of probe ``index`` of ``count``: its own dash and marker, the first drawn widest,
+    markers staggered along the curve so that coinciding lines still show each probe's marker."""
+    dash, marker = _PROBE_STYLES[index % len(_PROBE_STYLES)]
+    every = max(1, samples // 8)
+    return {
+        "linestyle": dash,
+        "marker": marker,
+        "markersize": 5,
+        "markevery": (min(every - 1, (index * every) // max(1, count)), every),
+        "linewidth": max(1.0, 2.8 - 0.4 * index),
+        "zorder": 2 + index,
+    }
+
+
+def _surface_motion_panel(ax: Any, result: SimulationResult, system: UnitSystem) -> None:
+    """The commanded surface motion that drives the run: axial speed (+ into the hole) and RPM."""
+    velocity = OUTPUT_UNITS[system][Quantity.VELOCITY]
+    rotary = OUTPUT_UNITS[system][Quantity.ROTARY_SPEED]
+    axial = np.asarray(result.surface_velocity, dtype=float) * velocity.factor
+    ax.plot(result.time, axial, color="k", lw=1.4, label="axial speed")
+    ax.axhline(0.0, color="0.6", lw=0.6)
+    ax.set_ylabel(f"surface speed\n({velocity.suffix}, + in)")
+    ax.grid(True, alpha=0.3)
+    handles, labels = ax.get_legend_handles_labels()
+    rpm = np.asarray(result.surface_rotary_speed, dtype=float) * rotary.factor
+    if np.any(np.nan_to_num(rpm) != 0.0):
+        twin = ax.twinx()
+        twin.plot(result.time, rpm, color="tab:purple", lw=1.2, ls="--", label="rotary speed")
+        twin.set_ylabel(f"RPM ({rotary.suffix})", color="tab:purple")
+        more_handles, more_labels = twin.get_legend_handles_labels()
+        handles, labels = handles + more_handles, labels + more_labels
+    ax.legend(handles, labels, fontsize="small", loc="best")
+    ax.set_title("surface motion driving the run", fontsize="medium")
+
+
 def write_plots(result: SimulationResult, out: Path, system: UnitSystem) -> list[Path]:
-    """``tension.png``, ``torque.png`` at the probes against time and ``well_path.png``."""
+    """``tension.png``, ``torque.png`` at the probes against time and ``well_path.png``.
+
+    The tension and torque plots have the commanded surface motion above
+    them (axial speed, + into the hole, and RPM where the run rotates), and
+    every probe has its own line style and marker (:func:`probe_style`).
+    Names are plain text whatever they contain (:func:`literal_text`).
+    """
+    with literal_text():
+        return _write_plots(result, out, system)
+
+
+def _write_plots(result: SimulationResult, out: Path, system: UnitSystem) -> list[Path]:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -177,20 +234,27 @@ def write_plots(result: SimulationResult, out: Path, system: UnitSystem) -> list
     force = OUTPUT_UNITS[system][Quantity.FORCE]
     torque = OUTPUT_UNITS[system][Quantity.TORQUE]
     length = OUTPUT_UNITS[system][Quantity.LENGTH]
+    name = plot_text(result.scenario.name)
     written = []
+    probes = list(result.probe_names)
     for quantity_name, unit, title in (("tension", force, "Effective tension"), ("torque", torque, "Torque")):
-        fig, ax = plt.subplots(figsize=(9, 5), constrained_layout=True)
-        for probe in result.probe_names:
+        fig, (motion_ax, ax) = plt.subplots(
+            2, 1, figsize=(9, 7), sharex=True, constrained_layout=True, gridspec_kw={"height_ratios": (1, 3)}
+        )
+        _surface_motion_panel(motion_ax, result, system)
+        for index, probe in enumerate(probes):
             probe_md = result.probe_md[probe] * length.factor
-            label = f"{probe} ({probe_md:.0f} {length.suffix})"
-            ax.plot(result.time, result[f"{probe}.{quantity_name}"] * unit.factor, label=label)
+            label = plot_text(f"{probe} ({probe_md:.0f} {length.suffix})")
+            ax.plot(result.time, result[f"{probe}.{quantity_name}"] * unit.factor, label=label,
+                    **probe_style(index, len(probes), result.time.size))
         ax.set_xlabel("time (s)")
         ax.set_ylabel(f"{quantity_name} ({unit.suffix})")
-        ax.set_title(f"{title} at the probes — {result.scenario.name}")
+        fig.suptitle(f"{title} at the probes — {name}")
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize="small", loc="best")
         path = out / f"{quantity_name}.png"
-        fig.savefig(path, dpi=110)
+        with writing(path):
+            fig.savefig(path, dpi=110)
         plt.close(fig)
         written.append(path)
 
@@ -206,12 +270,13 @@ def write_plots(result: SimulationResult, out: Path, system: UnitSystem) -> list
     ax.invert_yaxis()
     ax.set_xlabel(f"horizontal displacement ({length.suffix})")
     ax.set_ylabel(f"TVD ({length.suffix})")
-    ax.set_title(f"Well path — {result.scenario.name}")
+    ax.set_title(f"Well path — {name}")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize="small")
     ax.set_aspect("equal", adjustable="datalim")
     path = out / "well_path.png"
-    fig.savefig(path, dpi=110)
+    with writing(path):
+        fig.savefig(path, dpi=110)
     plt.close(fig)
     written.append(path)
     return written

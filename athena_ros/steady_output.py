@@ -43,6 +43,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from athena_ros.cliutil import OneLineParser, print_error
 from athena_ros.errors import AthenaError, InputError
 from athena_ros.model.config import Scenario
 from athena_ros.model.steady import (
@@ -56,6 +57,8 @@ from athena_ros.model.steady import (
     turning_nodes,
 )
 from athena_ros.model.well import WellPath
+from athena_ros.outdir import output_folder, writing
+from athena_ros.plottext import literal_text, plot_text
 from athena_ros.units import OUTPUT_UNITS, Dimension, Quantity, UnitSystem, from_si, parse_quantity
 
 FloatArray = NDArray[np.float64]
@@ -280,7 +283,7 @@ def _plot_steady(result_set: SteadyResultSet, path: Path, units: UnitSystem) -> 
     for axes in (tension_axes, torque_axes):
         axes.grid(True, alpha=0.3)
     tension_axes.legend(fontsize="small")
-    figure.suptitle(f"{result_set.scenario_name}: steady torque and drag, μ = {result_set.friction:g}")
+    figure.suptitle(f"{plot_text(result_set.scenario_name)}: steady torque and drag, μ = {result_set.friction:g}")
     figure.savefig(path, dpi=110)
 
 
@@ -312,7 +315,7 @@ def _plot_broomstick(result_set: SteadyResultSet, path: Path, units: UnitSystem)
     axes.set_ylabel(f"bit depth ({length})")
     axes.grid(True, alpha=0.3)
     axes.legend(fontsize="x-small", ncol=2)
-    axes.set_title(f"{result_set.scenario_name}: broomstick chart")
+    axes.set_title(f"{plot_text(result_set.scenario_name)}: broomstick chart")
     figure.savefig(path, dpi=110)
 
 
@@ -323,13 +326,19 @@ def write_steady(
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     written = [out / "steady.csv", out / "broomstick.csv", out / "steady_summary.json"]
-    _write_steady_csv(result_set, written[0], units)
-    _write_broomstick_csv(result_set.broomstick, written[1], units)
-    written[2].write_text(json.dumps(steady_summary(result_set, units), indent=2) + "\n")
+    with writing(written[0]):
+        _write_steady_csv(result_set, written[0], units)
+    with writing(written[1]):
+        _write_broomstick_csv(result_set.broomstick, written[1], units)
+    with writing(written[2]):
+        written[2].write_text(json.dumps(steady_summary(result_set, units), indent=2) + "\n")
     if plots:
         written += [out / "steady.png", out / "broomstick.png"]
-        _plot_steady(result_set, written[3], units)
-        _plot_broomstick(result_set, written[4], units)
+        with literal_text():  # names are text, never matplotlib math
+            with writing(written[3]):
+                _plot_steady(result_set, written[3], units)
+            with writing(written[4]):
+                _plot_broomstick(result_set, written[4], units)
     return written
 
 
@@ -352,10 +361,11 @@ def parse_frictions(text: str) -> tuple[float, ...]:
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="athena steady", description="Steady-state torque and drag and the "
-                                     "broomstick chart of a scenario.")
+    parser = OneLineParser(prog="athena steady", description="Steady-state torque and drag and the "
+                           "broomstick chart of a scenario.")
     parser.add_argument("scenario", help="scenario YAML file")
-    parser.add_argument("--out", required=True, help="output directory")
+    parser.add_argument("--out", required=True,
+                        help="output folder: created, or replaced whole once complete (athena_ros/outdir.py)")
     parser.add_argument("--units", choices=[u.value for u in UnitSystem], default=UnitSystem.SI.value)
     parser.add_argument("--friction", default=None,
                         help="friction factors of the broomstick, comma-separated (default 0,0.1,...,0.4)")
@@ -382,13 +392,13 @@ def main(argv: list[str] | None = None) -> int:
                 raise InputError(f"--weight-on-bit: {args.weight_on_bit!r} must not be negative")
         scenario = load_scenario(args.scenario)
         units = UnitSystem(args.units)
-        result_set = run_steady(scenario, frictions=frictions, weight_on_bit=weight_on_bit)
-        try:
-            written = write_steady(result_set, Path(args.out), units, plots=not args.no_plots)
-        except OSError as error:
-            raise InputError(f"--out {args.out}: cannot write the results: {error}") from error
+        out = Path(args.out)
+        with output_folder(out, command="athena steady") as staging:  # checked now; in place when complete
+            result_set = run_steady(scenario, frictions=frictions, weight_on_bit=weight_on_bit)
+            staged = write_steady(result_set, staging, units, plots=not args.no_plots)
+        written = [out / path.relative_to(staging) for path in staged]
     except AthenaError as error:
-        print(f"athena steady: {error}", file=sys.stderr)
+        print_error("athena steady", error)
         return error.exit_code
     force = _suffix(Quantity.FORCE, units)
     torque = _suffix(Quantity.TORQUE, units)
