@@ -11,6 +11,12 @@ A thin adapter around :class:`~athena_ros.ros.twin.TwinCore` (ros.md):
   published (and recorded);
 * a 1 Hz wall timer → ``/diagnostics`` (real-time factor, lag, overruns,
   input ages, iterations, CPU share);
+* robustness (docs/ros.md "Robustness"): unknown parameter names, an unreadable
+  ``--params-file`` and a bad ``--ros-args`` list exit 2 with one line;
+  ``use_sim_time`` is fixed at start-up; a ``dt`` whose step costs more than
+  dt at start-up warns at once (``REAL TIME``); no ``/clock`` with
+  ``use_sim_time`` is an ERROR and a ``NO CLOCK`` alarm; messages the
+  transport lost (gaps in the publisher's sequence numbers) are counted;
 * ``record: true`` → every input (as received, stamped with its reception
   time) and every output go to a rosbag2 MCAP bag in ``record_dir``, closed
   cleanly on SIGINT / SIGTERM.
@@ -21,6 +27,7 @@ Run: ``athena_twin --ros-args --params-file config/twin.yaml -p scenario:=well.y
 
 from __future__ import annotations
 
+import dataclasses
 import datetime
 import signal
 import sys
@@ -33,7 +40,13 @@ from typing import Any
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, ParameterType, SetParametersResult
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    ParameterType,
+    SetParametersResult,
+)
 from rclpy.clock import Clock, ClockType
 from rclpy.context import Context
 from rclpy.exceptions import ParameterException
@@ -47,18 +60,24 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension, String
 
 from athena_ros.bag import BagWriter, DiagnosticEntry
-from athena_ros.errors import AthenaError
+from athena_ros.errors import AthenaError, InputError
 from athena_ros.ros import params, topics
 from athena_ros.ros.topics import QosKind, TopicSpec
-from athena_ros.ros.twin import NS, InputKind, Sample, TwinCore, window_stats
+from athena_ros.ros.twin import ERROR, NS, OK, InputKind, Sample, TwinCore, TwinSettings, window_stats
 
 NODE_NAME = "athena_twin"
 #: Wall time one tick may spend stepping before it yields to the executor, s.
 TICK_BUDGET = 0.05
 DIAGNOSTICS_PERIOD = 1.0
+#: Wall time without /clock (use_sim_time) after which NO CLOCK is raised, s.
+CLOCK_WAIT = 3.0
+#: Samples and alarm lines the core keeps between ticks at most (a tick takes them all).
+MAX_PENDING = 4096
+#: Steps timed at start-up to see whether dt can run in real time.
+STARTUP_STEPS = 20
 
 _PARAM_TYPES = {str: ParameterType.PARAMETER_STRING, float: ParameterType.PARAMETER_DOUBLE,
-                bool: ParameterType.PARAMETER_BOOL}
+                int: ParameterType.PARAMETER_INTEGER, bool: ParameterType.PARAMETER_BOOL}
 
 
 def qos_profile(kind: QosKind) -> QoSProfile:
@@ -82,7 +101,14 @@ def descriptor(spec: params.ParamSpec) -> ParameterDescriptor:
     )
     if spec.kind is float and spec.low is not None and spec.high is not None:
         d.floating_point_range = [FloatingPointRange(from_value=spec.low, to_value=spec.high, step=0.0)]
+    if spec.kind is int and spec.low is not None and spec.high is not None:
+        d.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high), step=1)]
     return d
+
+
+def live_settings(values: dict[str, Any], scenario: Any) -> TwinSettings:
+    """The node's settings: those of the parameters, with bounded sample and alarm buffers."""
+    return dataclasses.replace(params.settings_from(values, scenario), max_pending=MAX_PENDING)
 
 
 def float_array(values: Any) -> Float64MultiArray:
@@ -100,15 +126,24 @@ class TwinNode(Node):
         super().__init__(NODE_NAME, context=context, cli_args=list(cli_args) if cli_args else None)
         for spec in params.PARAMS:
             self.declare_parameter(spec.name, spec.default, descriptor(spec))
+        # rclpy silently ignores overrides (-p, --params-file) of undeclared names: refuse them
+        params.check_unknown(getattr(self, "_parameter_overrides", {}), "--ros-args")
         values = {spec.name: self.get_parameter(spec.name).value for spec in params.PARAMS}
         from athena_ros.scenario import load_scenario
 
         self.scenario_path = params.resolve_scenario_path(str(values["scenario"]))
         self.scenario = load_scenario(self.scenario_path, live=True)
-        self.settings = params.settings_from(values, self.scenario)
+        self.settings = live_settings(values, self.scenario)
         self.core = TwinCore(self.scenario, self.settings)
         self.sim_time = bool(self.get_parameter("use_sim_time").value)
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        step_cost = self.core.measure_step_cost(STARTUP_STEPS)
+        if not self.core.check_real_time(step_cost):
+            self.get_logger().warning(
+                f"dt {self.settings.dt:g} s cannot run in real time here: one model step costs "
+                f"{step_cost * 1e6:.0f} µs (median of {STARTUP_STEPS} at start-up); the twin will fall behind "
+                "and skip model time. Raise dt or coarsen the mesh (solver.element_length)."
+            )
 
         self._pub: dict[str, Any] = {}
         for topic in topics.OUTPUTS + (topics.DIAGNOSTICS,):
@@ -116,8 +151,11 @@ class TwinNode(Node):
         self._resolved = {spec.name: self.resolve_topic_name(spec.name) for spec in topics.ALL_TOPICS}
         # Our own /clock subscription: knows that a clock exists even when it reads 0 (bags from t = 0).
         self._clock_ns: int | None = None
+        self._clock_wall: float | None = None  # monotonic time of the last /clock
+        self._started_wall = time.monotonic()
         if self.sim_time:
             self.create_subscription(ClockMsg, "/clock", self._on_clock, qos_profile(QosKind.SENSOR))
+        self._last_sequence: dict[InputKind, int] = {}
         for kind in InputKind:
             self.create_subscription(
                 Float64, kind.value, self._input_callback(kind), qos_profile(kind.topic.qos), raw=True
@@ -164,14 +202,30 @@ class TwinNode(Node):
 
     def _window_start(self) -> dict[str, float]:
         return {"wall": time.monotonic(), "cpu": time.process_time(), "model": self.core.model_time,
-                "clock": float(self.now_ns() or 0), "ticks": 0.0, "skipped": float(self.core.skipped_ns)}
+                "clock": float(self.now_ns() or 0), "ticks": 0.0, "skipped": float(self.core.skipped_ns),
+                "steps": float(self.core.steps), "step_wall": self.core.step_wall_time}
 
     def _on_clock(self, msg: ClockMsg) -> None:
         self._clock_ns = int(msg.clock.sec) * NS + int(msg.clock.nanosec)
+        self._clock_wall = time.monotonic()
 
     def _on_set_parameters(self, changes: list[Parameter]) -> SetParametersResult:
+        """Run-time changes: each checked against its range and the rules between them (params.py).
+
+        ``use_sim_time`` is refused: switching the clock under a running twin would freeze it
+        (no /clock) or jump its model time.  (This callback runs before rclpy's own, which would
+        already have switched the clock.)
+        """
         updates: dict[str, Any] = {}
         for p in changes:
+            if p.name == "use_sim_time":
+                if bool(p.value) != self.sim_time:
+                    return SetParametersResult(
+                        successful=False,
+                        reason="use_sim_time can only be chosen at start-up (--ros-args -p use_sim_time:=true): "
+                               "switching the clock of a running twin would freeze or jump its model time",
+                    )
+                continue
             spec = params.BY_NAME.get(p.name)
             if spec is None:
                 continue
@@ -182,8 +236,12 @@ class TwinNode(Node):
         if updates:
             values = {spec.name: self.get_parameter(spec.name).value for spec in params.PARAMS}
             values.update(updates)
-            self.settings = params.settings_from(values, self.scenario)
-            self.core.settings = self.settings
+            try:
+                settings = live_settings(values, self.scenario)
+            except InputError as err:
+                return SetParametersResult(successful=False, reason=str(err))
+            self.settings = settings
+            self.core.settings = settings
         return SetParametersResult(successful=True)
 
     def _publish(self, spec: TopicSpec, msg: Any, stamp_ns: int) -> None:
@@ -196,8 +254,9 @@ class TwinNode(Node):
     def _input_callback(self, kind: InputKind) -> Any:
         topic = self._resolved[kind.value]
 
-        def on_message(data: bytes) -> None:
+        def on_message(data: bytes, info: Any) -> None:
             now = self.now_ns()
+            self._count_lost(kind, info)
             value = deserialize_message(data, Float64).data
             stamp = now if self.core.started else None
             rejection = self.core.receive(kind, value, stamp)
@@ -208,13 +267,32 @@ class TwinNode(Node):
 
         return on_message
 
+    def _count_lost(self, kind: InputKind, info: Any) -> None:
+        """Count the messages the transport dropped: gaps in the publisher's sequence numbers.
+
+        A full subscription queue (a burst) overwrites the oldest messages; DDS numbers every
+        message of a writer, so a jump of the number is that many lost.  The numbers of two
+        publishers on one topic interleave, so gaps count only while the topic has one publisher;
+        a number going back is a new publisher (the count restarts, nothing is counted).
+        """
+        sequence = info.get("publication_sequence_number") if isinstance(info, dict) else None
+        if not isinstance(sequence, int):
+            return
+        last = self._last_sequence.get(kind)
+        self._last_sequence[kind] = sequence
+        if last is not None and sequence > last + 1 and self.count_publishers(self._resolved[kind.value]) <= 1:
+            self.core.count_dropped(kind, sequence - last - 1)
+
     def _tick(self) -> None:
         wall = time.monotonic()
         if self._last_tick_wall is not None:
             self._tick_periods.append(wall - self._last_tick_wall)
         self._last_tick_wall = wall
         now = self.now_ns()
+        if self.sim_time:
+            self._check_clock(wall)
         if now is None:
+            self._publish_alarms()
             return
         if not self.core.started:
             self.core.start(now)
@@ -228,15 +306,34 @@ class TwinNode(Node):
         self.ticks += 1
         for sample in self.core.pop_samples():
             self._publish_sample(sample)
+        self._publish_alarms()
+        after = self.now_ns()
+        if after is not None:
+            self._lags.append(max(0, after - self.core.model_stamp_ns) / NS)
+
+    def _publish_alarms(self) -> None:
         for event in self.core.pop_alarms():
-            self._publish(topics.ALARMS, String(data=event.line), event.stamp_ns)
+            stamp = event.stamp_ns if event.stamp_ns > 0 else time.time_ns()  # before the first /clock: wall
+            self._publish(topics.ALARMS, String(data=event.line), stamp)
             if event.raised:
                 self.get_logger().warning(event.line)
             else:
                 self.get_logger().info(event.line)
-        after = self.now_ns()
-        if after is not None:
-            self._lags.append(max(0, after - self.core.model_stamp_ns) / NS)
+
+    def _check_clock(self, wall: float) -> None:
+        """use_sim_time: ``NO CLOCK`` while no /clock came for :data:`CLOCK_WAIT` s (never, or not lately)."""
+        since = self._clock_wall if self._clock_wall is not None else self._started_wall
+        quiet = wall - since
+        if quiet <= CLOCK_WAIT:
+            self.core.set_condition("NO CLOCK", False, stamp_ns=self.now_ns())
+            return
+        if self._clock_wall is None:
+            text = (f"use_sim_time is true and no /clock has arrived in {quiet:.0f} s: the model is not running; "
+                    "start the clock source (e.g. athena play) or run with use_sim_time:=false")
+            self.get_logger().error(text, throttle_duration_sec=10.0)
+        else:
+            text = f"no /clock for {quiet:.0f} s: model time is held (the clock source paused or ended)"
+        self.core.set_condition("NO CLOCK", True, text, self.now_ns())
 
     def _publish_sample(self, s: Sample) -> None:
         stamp = s.stamp_ns
@@ -262,14 +359,18 @@ class TwinNode(Node):
         self._lags.clear()
         self._tick_periods.clear()
         self._window = now
+        steps = now["steps"] - w["steps"]
         values = {
             "real_time_factor": model / clock if clock > 0 else 0.0,
             "wall_real_time_factor": model / wall,
             "cpu_share": (now["cpu"] - w["cpu"]) / wall,
             "window_s": wall,
+            "window_clock_s": clock,
             "window_skipped_s": skipped,
             "tick_rate_hz": len(periods) / wall,
         }
+        if steps > 0:
+            values["window_step_cost_us"] = (now["step_wall"] - w["step_wall"]) / steps * 1e6
         values.update(window_stats(lags))
         if periods:
             values["tick_period_p99_s"] = float(sorted(periods)[min(len(periods) - 1, int(0.99 * len(periods)))])
@@ -278,14 +379,34 @@ class TwinNode(Node):
     def _publish_diagnostics(self) -> None:
         now = self.now_ns()
         if now is None or not self.core.started:
+            self._publish_waiting()
             return
         values = self.window_values()
         self.last_diagnostics = values
+        cost = values.get("window_step_cost_us")
+        if cost is not None and "REAL TIME" in self.core.active_alarms and values["window_skipped_s"] == 0.0:
+            self.core.check_real_time(cost * 1e-6, stamp_ns=now)  # clears it once steps fit (never raises it)
         entries = self.core.diagnostics(now, values)
+        if self.sim_time and "NO CLOCK" in self.core.active_alarms:
+            timing = entries[0]
+            entries[0] = timing._replace(level=max(timing.level, 1),
+                                         message=self.core.active_alarms["NO CLOCK"] + "; " + timing.message)
         msg = DiagnosticArray()
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(now, NS)
         msg.status = [self._status(e) for e in entries]
         self._publish(topics.DIAGNOSTICS, msg, now)
+
+    def _publish_waiting(self) -> None:
+        """Before the model starts (use_sim_time, no /clock yet): one timing status, stamped with wall time."""
+        waiting = self.core.active_alarms.get("NO CLOCK")
+        level = ERROR if waiting else OK
+        text = waiting or "waiting for the first /clock (use_sim_time)"
+        entry = DiagnosticEntry(level, "athena_twin: timing", text, {"model_time_s": "0", "started": "false"})
+        stamp = time.time_ns()
+        msg = DiagnosticArray()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, NS)
+        msg.status = [self._status(entry)]
+        self._publish(topics.DIAGNOSTICS, msg, stamp)
 
     @staticmethod
     def _status(e: DiagnosticEntry) -> DiagnosticStatus:
@@ -314,6 +435,33 @@ class _Stop:
         self.signal = signum
 
 
+def check_ros_args(args: Sequence[str]) -> None:
+    """What rcl would refuse with a log line and a C trace, as one InputError: each ``--params-file``
+    must be a readable YAML mapping and each ``-p``/``--param`` a ``name:=value``."""
+    inside = False
+    for i, arg in enumerate(args):
+        if arg == "--ros-args":
+            inside = True
+        elif arg == "--":
+            inside = False
+        elif inside and arg == "--params-file":
+            if i + 1 >= len(args):
+                raise InputError("--params-file needs a file name")
+            params.check_params_file(args[i + 1])
+        elif inside and arg in ("-p", "--param"):
+            rule = args[i + 1] if i + 1 < len(args) else ""
+            name = rule.split(":=", 1)[0]
+            if ":=" not in rule or not name:
+                raise InputError(f"{arg} {rule!r}: a parameter is set as NAME:=VALUE, e.g. -p publish_rate:=50.0")
+
+
+def rcl_message(err: BaseException) -> str:
+    """rcl's error text on one line, without its C source locations (``, at /project/src/...``)."""
+    text = " ".join(str(err).split())
+    text = text.split(", at /")[0]
+    return text.removeprefix("failed to initialize rcl: ")
+
+
 def usage() -> str:
     """``athena_twin --help``: how to run the node and its parameters (docs/interface.md)."""
     lines = [
@@ -336,6 +484,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     if "-h" in own_args or "--help" in own_args:
         print(usage())
         return 0
+    try:
+        check_ros_args(args)
+    except InputError as err:
+        print(f"athena_twin: error: {err}", file=sys.stderr)
+        return err.exit_code
     context = Context()
     stop = _Stop()
     previous = {s: signal.signal(s, stop) for s in (signal.SIGINT, signal.SIGTERM)}
@@ -344,16 +497,19 @@ def main(argv: Sequence[str] | None = None) -> int:
         try:
             rclpy.init(args=args, context=context, signal_handler_options=SignalHandlerOptions.NO)
         except RuntimeError as err:  # rclpy's UnknownROSArgsError / RCLError: a bad --ros-args list
-            print(f"athena_twin: error: bad ROS arguments: {err}", file=sys.stderr)
+            print(f"athena_twin: error: bad ROS arguments: {rcl_message(err)}", file=sys.stderr)
             return 2
         try:
             node = TwinNode(context=context)
         except ParameterException as err:
-            print(f"athena_twin: error: bad parameter: {err}", file=sys.stderr)
+            print(f"athena_twin: error: bad parameter: {' '.join(str(err).split())}", file=sys.stderr)
             return 2
         except AthenaError as err:
             print(f"athena_twin: error: {err}", file=sys.stderr)
             return err.exit_code
+        except RuntimeError as err:  # rclpy refusing the node's arguments (e.g. unknown ROS arguments)
+            print(f"athena_twin: error: bad ROS arguments: {rcl_message(err)}", file=sys.stderr)
+            return 2
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(node)
         while stop.signal is None and context.ok():

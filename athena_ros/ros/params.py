@@ -3,26 +3,37 @@
 No rclpy here; :mod:`athena_ros.ros.node` turns each :class:`ParamSpec`
 into a ``ParameterDescriptor`` with its range, and :func:`settings_from`
 turns the values into :class:`~athena_ros.ros.twin.TwinSettings`.
-``use_sim_time`` is rclpy's own parameter.
+``use_sim_time`` is rclpy's own parameter (chosen at start-up only: the node
+refuses to switch it at run time).
+
+Values that would disable the twin are refused, not just ranged:
+
+* ``max_lag`` below :data:`MIN_LAG_TICKS` tick periods + 2 ``dt`` would skip every
+  step (the lag after a tick is about one tick period), so the model would never move;
+* the plausibility limits (``max_surface_speed`` ... ``reanchor_readings``) are
+  ranged so that no setting can reject all motion or let absurd jumps through.
+
+An unknown name (``-p`` or in a params file) is an error with a suggestion.
 """
 
 from __future__ import annotations
 
+import difflib
 import os
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 
 from athena_ros.errors import InputError
 from athena_ros.model.config import Scenario
-from athena_ros.ros.twin import TwinSettings
+from athena_ros.ros.twin import InputLimits, TwinSettings
 
 ParamValue = str | float | bool | int
 
 
 @dataclass(frozen=True, kw_only=True)
 class ParamSpec:
-    """One parameter: ``kind`` is ``str``, ``float`` or ``bool``; ``low``/``high`` bound a float."""
+    """One parameter: ``kind`` is ``str``, ``float``, ``int`` or ``bool``; ``low``/``high`` bound a number."""
 
     name: str
     kind: type
@@ -40,10 +51,21 @@ class ParamSpec:
                 return f"parameter {self.name} must be a number ({self.unit}), got {value!r}"
             if self.low is not None and self.high is not None and not (self.low <= float(value) <= self.high):
                 return f"parameter {self.name} = {value} is outside [{self.low:g}, {self.high:g}] {self.unit}"
+        elif self.kind is int:
+            if isinstance(value, bool) or not isinstance(value, int):
+                return f"parameter {self.name} must be a whole number, got {value!r}"
+            if self.low is not None and self.high is not None and not (self.low <= value <= self.high):
+                return f"parameter {self.name} = {value} is outside [{self.low:g}, {self.high:g}]"
         elif not isinstance(value, self.kind):
             return f"parameter {self.name} must be a {self.kind.__name__}, got {value!r}"
         return None
 
+
+_LIMITS = InputLimits()
+#: ``max_lag`` must cover this many tick periods (+ 2 dt): after a tick the lag is about one period.
+MIN_LAG_TICKS = 5
+#: Names the node accepts besides :data:`PARAMS` (rclpy's own).
+ROS_PARAMS = ("use_sim_time", "start_type_description_service")
 
 PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec(name="scenario", kind=str, default="",
@@ -58,10 +80,28 @@ PARAMS: tuple[ParamSpec, ...] = (
               description="probe of downhole/tension; empty = top of the first tool/jar/fish section"),
     ParamSpec(name="input_timeout", kind=float, default=1.0, unit="s", low=0.01, high=3600.0, read_only=False,
               description="age after which an input is stale (WARN; ERROR after 5x)"),
-    ParamSpec(name="max_lag", kind=float, default=0.5, unit="s", low=0.001, high=60.0, read_only=False,
-              description="lag behind the clock beyond which the model skips ahead (an overrun)"),
+    ParamSpec(name="max_lag", kind=float, default=0.5, unit="s", low=0.01, high=60.0, read_only=False,
+              description="lag behind the clock beyond which the model skips ahead (an overrun); "
+                          "at least 5 tick periods + 2 dt"),
     ParamSpec(name="safe_working_load", kind=float, default=0.0, unit="N", low=0.0, high=1.0e8, read_only=False,
               description="tension alarm threshold; 0 = off"),
+    ParamSpec(name="max_surface_speed", kind=float, default=_LIMITS.velocity, unit="m/s", low=0.1, high=100.0,
+              read_only=False,
+              description="largest believable winch speed, also for the speed a depth-counter reading implies"),
+    ParamSpec(name="max_surface_acceleration", kind=float, default=_LIMITS.acceleration, unit="m/s^2", low=0.1,
+              high=1000.0, read_only=False,
+              description="largest believable change of the winch velocity (default 3 g)"),
+    ParamSpec(name="max_rotary_speed", kind=float, default=_LIMITS.rotary_speed, unit="rad/s", low=0.1,
+              high=1000.0, read_only=False, description="largest believable top-drive speed"),
+    ParamSpec(name="max_rotary_acceleration", kind=float, default=_LIMITS.rotary_acceleration, unit="rad/s^2",
+              low=0.1, high=1.0e5, read_only=False,
+              description="largest believable change of the top-drive speed"),
+    ParamSpec(name="reanchor_readings", kind=int, default=_LIMITS.reanchor_readings, low=2, high=1000,
+              read_only=False,
+              description="consecutive consistent rejected readings that re-anchor an input (a counter reset)"),
+    ParamSpec(name="breaking_load_factor", kind=float, default=3.0, low=1.1, high=1000.0, read_only=False,
+              description="tension beyond this multiple of a section's estimated breaking load (steel area x "
+                          "135 ksi) is an implausible model state: alarm, ERROR, re-initialisation"),
     ParamSpec(name="record", kind=bool, default=True, description="record a rosbag2 MCAP bag of the run"),
     ParamSpec(name="record_dir", kind=str, default="runs",
               description="directory in which each run's bag directory is created"),
@@ -90,23 +130,89 @@ def resolve_scenario_path(value: str) -> Path:
 
 
 def settings_from(values: Mapping[str, ParamValue], scenario: Scenario) -> TwinSettings:
-    """TwinSettings from parameter values (already range-checked)."""
+    """TwinSettings from parameter values: each range-checked, then the rules between them."""
     for name, value in values.items():
         spec = BY_NAME.get(name)
         if spec is not None:
             problem = spec.check(value)
             if problem:
                 raise InputError(problem)
-    dt = float(values.get("dt", 0.0)) or scenario.solver.dt
-    swl = float(values.get("safe_working_load", 0.0))
+
+    def number(name: str) -> float:
+        return float(values.get(name, BY_NAME[name].default))
+
+    dt = number("dt") or scenario.solver.dt
+    swl = number("safe_working_load")
+    tick_rate = number("tick_rate")
+    max_lag = number("max_lag")
+    least = MIN_LAG_TICKS / tick_rate + 2 * dt
+    if max_lag < least:
+        msg = (f"parameter max_lag = {max_lag:g} s is below {MIN_LAG_TICKS} tick periods + 2 dt = {least:g} s "
+               f"(tick_rate {tick_rate:g} Hz, dt {dt:g} s): every tick would skip the model instead of stepping it; "
+               f"use max_lag >= {least:g}")
+        raise InputError(msg)
+    limits = InputLimits(
+        velocity=number("max_surface_speed"),
+        acceleration=number("max_surface_acceleration"),
+        rotary_speed=number("max_rotary_speed"),
+        rotary_acceleration=number("max_rotary_acceleration"),
+        reanchor_readings=int(values.get("reanchor_readings", _LIMITS.reanchor_readings)),
+    )
     return TwinSettings(
         dt=dt,
-        publish_interval=1.0 / float(values.get("publish_rate", 50.0)),
-        input_timeout=float(values.get("input_timeout", 1.0)),
-        max_lag=float(values.get("max_lag", 0.5)),
+        publish_interval=1.0 / number("publish_rate"),
+        input_timeout=number("input_timeout"),
+        max_lag=max_lag,
         downhole_probe=str(values.get("downhole_probe", "")),
         safe_working_load=swl if swl > 0 else None,
+        breaking_load_factor=number("breaking_load_factor"),
+        limits=limits,
     )
+
+
+def unknown_names(names: Iterable[str]) -> list[str]:
+    """Each name that is not a parameter of the node, with a suggestion: ``'publish_rte' (did you mean
+    'publish_rate'?)``.  rclpy's own names and ``qos_overrides.*`` are known."""
+    known = [p.name for p in PARAMS] + list(ROS_PARAMS)
+    out = []
+    for name in names:
+        if name in known or name.startswith("qos_overrides."):
+            continue
+        close = difflib.get_close_matches(name, known, n=1)
+        out.append(f"{name!r}" + (f" (did you mean {close[0]!r}?)" if close else ""))
+    return out
+
+
+def check_unknown(names: Iterable[str], where: str) -> None:
+    """InputError naming every unknown parameter name (one line)."""
+    unknown = unknown_names(names)
+    if unknown:
+        msg = (f"{where}: unknown parameter{'s' if len(unknown) > 1 else ''} " + ", ".join(unknown)
+               + "; known: " + ", ".join(p.name for p in PARAMS))
+        raise InputError(msg)
+
+
+def check_params_file(path: str | os.PathLike[str]) -> None:
+    """A ``--params-file`` must be a readable YAML mapping (InputError naming the file and line otherwise)."""
+    import yaml
+
+    file = Path(path)
+    if not file.is_file():
+        why = "no such file" if not file.exists() else "not a regular file"
+        raise InputError(f"--params-file {file}: {why}")
+    try:
+        data = yaml.safe_load(file.read_text(encoding="utf-8"))
+    except OSError as err:
+        raise InputError(f"--params-file {file}: cannot read it: {err.strerror or err}") from err
+    except UnicodeDecodeError as err:
+        raise InputError(f"--params-file {file}: not UTF-8 text ({err.reason} at byte {err.start})") from err
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        where = f" line {mark.line + 1}" if mark is not None else ""
+        problem = getattr(err, "problem", None) or str(err).splitlines()[0]
+        raise InputError(f"--params-file {file}:{where}: not valid YAML: {problem}") from err
+    if not isinstance(data, dict):
+        raise InputError(f"--params-file {file}: expected 'node_name: ros__parameters: ...' mappings")
 
 
 def load_params_file(path: str | os.PathLike[str], node_name: str = "athena_twin") -> dict[str, ParamValue]:
@@ -116,7 +222,7 @@ def load_params_file(path: str | os.PathLike[str], node_name: str = "athena_twin
     file = Path(path)
     try:
         data = yaml.safe_load(file.read_text(encoding="utf-8")) or {}
-    except (OSError, yaml.YAMLError) as err:
+    except (OSError, UnicodeDecodeError, yaml.YAMLError) as err:
         msg = f"{file}: cannot read the parameters file: {err}"
         raise InputError(msg) from err
     values: dict[str, ParamValue] = {}
@@ -127,10 +233,12 @@ def load_params_file(path: str | os.PathLike[str], node_name: str = "athena_twin
     if not values:
         msg = f"{file}: no '{node_name}: ros__parameters:' block"
         raise InputError(msg)
+    check_unknown(values, str(file))
     for name, value in values.items():
         spec = BY_NAME.get(name)
         if spec is not None:
-            coerced: ParamValue = float(value) if spec.kind is float and isinstance(value, int) else value
+            number = spec.kind is float and isinstance(value, int) and not isinstance(value, bool)
+            coerced: ParamValue = float(value) if number else value
             problem = spec.check(coerced)
             if problem:
                 raise InputError(f"{file}: {problem}")

@@ -21,9 +21,44 @@ the order of inputs and steps is the same live and offline.  A value that is
 NaN, infinite or beyond :class:`InputLimits` is rejected, counted and
 reported, and never reaches the engine.
 
+Plausibility (jumps).  A motion reading is also compared with the last
+reading accepted on its topic: the change over the time between them (taken
+as at least ``InputLimits.jump_interval``, so that a burst bunched by the
+transport is not mistaken for a jump) may not imply a surface speed beyond
+``InputLimits.velocity`` (depth counter), a surface acceleration beyond
+``InputLimits.acceleration`` (winch velocity) or an angular acceleration
+beyond ``InputLimits.rotary_acceleration`` (top-drive speed).  A reading that
+does is rejected like a bad value and the last good command is held; the next
+plausible reading is accepted as usual.  ``InputLimits.reanchor_readings``
+consecutive rejected readings that are plausible among themselves (each
+against the one before it) re-anchor the input at the new level: a depth
+counter that was reset is re-referenced so that the surface does not jump
+(the motion during the rejected readings is lost, not replayed as a jump); a
+velocity or rotary speed takes the new level.  The first reading of a topic
+has nothing to be compared with (the twin may start during a move).
+
+Model plausibility.  After every step the element tensions are compared with
+a multiple (``breaking_load_factor``) of each section's estimated breaking
+load (steel area × :data:`YIELD_STRESS`), and tension, torque and hook load
+must be finite.  A state that fails is never published: it raises the
+``MODEL IMPLAUSIBLE`` alarm, an ERROR in ``/diagnostics`` and the engine is
+re-initialised (at rest) under the current inputs, as after a divergence.
+
+Memory.  Nothing grows for the life of the twin: the engine's event list is
+drained after every step into a bounded deque, pending inputs are coalesced
+when the model does not advance, and with ``max_pending`` set (the live node)
+samples and alarm lines not collected in time are dropped and counted.
+
 Stale inputs.  An input whose last valid value is older than
 ``input_timeout`` is stale (WARN); older than ``stale_error_factor`` ×
-``input_timeout`` it is ERROR.  A stale winch velocity is replaced by 0 (the
+``input_timeout`` it is ERROR.  The alarm line is debounced: it is raised
+once per stale spell (and once more on escalation to ERROR); a message ends
+the alarm at once after an outage of at least ``alarm_clear_hold``, but after
+a shorter stale spell only once the input has stayed fresh for
+``alarm_clear_hold`` (an ``input_timeout`` below the input's period would
+otherwise make it flap at the input rate).  That case is also diagnosed: the
+median interval of the last messages above ``input_timeout`` raises
+``INPUT TIMEOUT <topic>`` and an ERROR on the input.  A stale winch velocity is replaced by 0 (the
 surface is held where it is: we no longer know the motion, and integrating an
 old speed would walk the string away); a stale depth counter is held (same
 effect); a stale top-drive speed is held at its last value (a false stop
@@ -43,16 +78,19 @@ from __future__ import annotations
 import enum
 import math
 import time
+from collections import deque
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
 
+from athena_ros import limits
 from athena_ros.bag import DiagnosticEntry
 from athena_ros.errors import ConvergenceError, InputError
+from athena_ros.model import si
 from athena_ros.model.config import Scenario, SectionKind
-from athena_ros.model.engine import Engine, Snapshot, SurfaceCommand
+from athena_ros.model.engine import Engine, Event, Snapshot, SurfaceCommand
 from athena_ros.ros import topics
 from athena_ros.ros.topics import TopicSpec
 
@@ -94,21 +132,60 @@ class InputKind(enum.Enum):
         return self.topic.role is topics.Role.INPUT
 
 
+#: Yield stress used to estimate a section's breaking load, Pa: 135 ksi, API grade S-135, the
+#: strongest common drill-pipe steel.  For a cable the "steel area" is its whole cross-section,
+#: which over-estimates a 0.464 in cable (≈ 102 kN against ≈ 80 kN rated): an upper estimate,
+#: as a plausibility limit should be.
+YIELD_STRESS = 135e3 * si.PSI
+
+
 @dataclass(frozen=True, kw_only=True)
 class InputLimits:
-    """Largest believable magnitude of each input (SI); beyond it a value is rejected.
+    """The believable range of each input (SI); beyond it a value is rejected.
 
-    * winch speed 30 m/s (≈ 5,900 ft/min; real winches and injectors stay under ~5 m/s)
+    Magnitudes (the surface-equipment bounds are those of :mod:`athena_ros.limits`, shared
+    with the scenario loader):
+
+    * winch speed ``velocity`` 30 m/s (``MAX_SURFACE_SPEED``, ≈ 5,900 ft/min; real winches and
+      injectors stay under ~5 m/s)
     * depth counter 20,000 m (deeper than any well)
-    * top-drive speed 100 rad/s (≈ 955 RPM; top drives stay under ~300 RPM)
-    * hook load 10 MN (≈ 2.2 Mlbf) and surface torque 1 MN·m (≈ 740 kft·lbf)
+    * top-drive speed ``rotary_speed`` 62.8 rad/s (``MAX_ROTARY_SPEED``, 600 RPM; top drives
+      stay under ~300 RPM)
+    * hook load 10 MN (≈ 2.2 Mlbf) and surface torque 1 MN·m (≈ 740 kft·lbf), as measured
+
+    Jumps between a motion reading and the last accepted one (see the module docstring):
+
+    * the depth counter may not imply a speed beyond ``velocity``;
+    * the winch velocity may not change faster than ``acceleration``, 3 g
+      (``MAX_SURFACE_ACCELERATION``; a winch drum or injector reaches well under 1 g);
+    * the top-drive speed may not change faster than ``rotary_acceleration``, 300 rad/s²
+      (0 → 100 RPM in 35 ms; a top drive takes seconds);
+    * time differences count as at least ``jump_interval`` (0.1 s): live stamps are reception
+      times, and a burst sent 20 ms apart may arrive within a millisecond;
+    * ``reanchor_readings`` (5) consecutive rejected readings consistent among themselves
+      re-anchor the input at the new level (a depth counter reset).
+
+    The depth counter gets no acceleration test: second differences of a counter with 1 cm
+    resolution read at 50 Hz are already 25 m/s² of noise.
     """
 
-    velocity: float = 30.0
+    velocity: float = limits.MAX_SURFACE_SPEED
+    acceleration: float = limits.MAX_SURFACE_ACCELERATION
     position: float = 20_000.0
-    rotary_speed: float = 100.0
+    rotary_speed: float = limits.MAX_ROTARY_SPEED
+    rotary_acceleration: float = 300.0
     hookload: float = 1.0e7
     torque: float = 1.0e6
+    jump_interval: float = 0.1
+    reanchor_readings: int = 5
+
+    def __post_init__(self) -> None:
+        rates = (self.velocity, self.acceleration, self.position, self.rotary_speed, self.rotary_acceleration,
+                 self.hookload, self.torque, self.jump_interval)
+        if not all(math.isfinite(x) and x > 0 for x in rates):
+            raise InputError("input limits: every limit must be a positive finite number")
+        if self.reanchor_readings < 2:
+            raise InputError("input limits: reanchor_readings must be at least 2")
 
     def limit(self, kind: InputKind) -> float:
         return {
@@ -119,6 +196,14 @@ class InputLimits:
             InputKind.TORQUE: self.torque,
         }[kind]
 
+    def rate_limit(self, kind: InputKind) -> tuple[float, str, str] | None:
+        """(limit, what it limits, unit) of the change of a motion input; None for measurements."""
+        return {
+            InputKind.WINCH_POSITION: (self.velocity, "surface speed", "m/s"),
+            InputKind.WINCH_VELOCITY: (self.acceleration, "surface acceleration", "m/s²"),
+            InputKind.TOP_DRIVE_SPEED: (self.rotary_acceleration, "top-drive acceleration", "rad/s²"),
+        }.get(kind)
+
 
 @dataclass(frozen=True, kw_only=True)
 class TwinSettings:
@@ -127,7 +212,11 @@ class TwinSettings:
     ``publish_interval`` is the model time between output samples (1 /
     ``publish_rate``), rounded to a whole number of steps.  ``downhole_probe``
     empty means :func:`default_downhole_node`.  ``safe_working_load`` None
-    switches that alarm off.
+    switches that alarm off.  ``breaking_load_factor``: a tension beyond this
+    multiple of a section's estimated breaking load is an implausible model
+    state.  ``max_pending`` bounds the samples and alarm lines kept for
+    :meth:`TwinCore.pop_samples` / :meth:`TwinCore.pop_alarms` (the oldest are
+    dropped and counted); None (offline replay) keeps them all.
     """
 
     dt: float
@@ -138,6 +227,8 @@ class TwinSettings:
     downhole_probe: str = ""
     safe_working_load: float | None = None
     alarm_clear_hold: float = 1.0
+    breaking_load_factor: float = 3.0
+    max_pending: int | None = None
     limits: InputLimits = field(default_factory=InputLimits)
 
     def __post_init__(self) -> None:
@@ -146,8 +237,10 @@ class TwinSettings:
             (self.publish_interval > 0, "publish_interval must be positive"),
             (self.input_timeout > 0, "input_timeout must be positive"),
             (self.stale_error_factor >= 1, "stale_error_factor must be at least 1"),
-            (self.max_lag > 0, "max_lag must be positive"),
+            (self.max_lag >= 2 * self.dt, "max_lag must be at least 2 dt (else every step would be skipped)"),
             (self.safe_working_load is None or self.safe_working_load > 0, "safe_working_load must be > 0"),
+            (self.breaking_load_factor > 1, "breaking_load_factor must be above 1"),
+            (self.max_pending is None or self.max_pending >= 16, "max_pending must be at least 16"),
         ]
         for ok, text in checks:
             if not ok:
@@ -254,17 +347,62 @@ class AdvanceReport(NamedTuple):
     lag_ns: int
 
 
+class _Pending(NamedTuple):
+    """An accepted input waiting for the step that starts at or after ``stamp_ns``."""
+
+    stamp_ns: int
+    kind: InputKind
+    value: float
+    reanchor: bool
+
+
+#: Inter-arrival intervals kept per input to measure its period (median).
+PERIOD_WINDOW = 16
+#: Intervals needed before the period is compared with ``input_timeout``.
+PERIOD_MIN_SAMPLES = 8
+#: Pending inputs beyond which they are coalesced (the model is not advancing: no /clock, a stall).
+MAX_PENDING_INPUTS = 1024
+#: Engine events kept for inspection (the engine's own list is drained after every step).
+RECENT_EVENTS = 256
+#: How long (model time) the model status stays ERROR after a re-initialisation, s.
+MODEL_ERROR_HOLD = 10.0
+#: Alarm codes (prefixes) that are conditions set and cleared explicitly, never by the hold time.
+HELD_ALARMS = ("STALE INPUT ", "INPUT TIMEOUT ", "NO CLOCK", "REAL TIME")
+
+
 @dataclass
 class _Input:
     """Mutable bookkeeping of one input channel (internal)."""
 
     kind: InputKind
-    value: float | None = None
-    stamp_ns: int | None = None
+    value: float | None = None  # the value the model uses now (applied)
+    stamp_ns: int | None = None  # when it took effect
     received: int = 0
     rejected: int = 0
+    dropped: int = 0
+    reanchors: int = 0
     last_rejection: str = ""
-    level: int = OK
+    rejecting: bool = False  # the latest reading was rejected
+    level: int = OK  # by age
+    # plausibility: the last accepted reading (receive order) and the current streak of rejected ones
+    good: tuple[float, int | None] | None = None
+    candidate: tuple[float, int | None] | None = None
+    streak: int = 0
+    # period measurement
+    last_arrival_ns: int | None = None
+    intervals: deque[int] = field(default_factory=lambda: deque(maxlen=PERIOD_WINDOW))
+    period_too_long: bool = False
+    # stale alarm (debounced)
+    alarm_level: int = OK
+    stale_since_ns: int | None = None
+    clear_due_ns: int | None = None
+
+    @property
+    def period_s(self) -> float | None:
+        """Median interval between the last messages, s (None until enough of them)."""
+        if len(self.intervals) < PERIOD_MIN_SAMPLES:
+            return None
+        return float(sorted(self.intervals)[len(self.intervals) // 2]) / NS
 
 
 @dataclass
@@ -315,23 +453,35 @@ class TwinCore:
         self._offset_ns = 0
         self._steps = 0
         self._inputs = {kind: _Input(kind) for kind in InputKind}
-        self._pending: list[tuple[int, InputKind, float]] = []
+        self._pending: list[_Pending] = []
         self._axial_mode = InputKind.WINCH_VELOCITY
         self._position_offset = 0.0
-        self._samples: list[Sample] = []
-        self._alarm_events: list[AlarmEvent] = []
+        self._samples: deque[Sample] = deque()
+        self._alarm_events: deque[AlarmEvent] = deque()
         self._alarms: dict[str, _Alarm] = {}
         self._snapshot: Snapshot = self.engine.snapshot()
         self._snapshot_step = 0
         self._element_md = 0.5 * (self.node_md[:-1] + self.node_md[1:])
+        self.breaking_load = element_breaking_load(self.engine)
+        self._inverse_breaking = 1.0 / self.breaking_load
+        #: Recent engine events (jar fire, bit stick, ...), oldest dropped.
+        self.recent_events: deque[Event] = deque(maxlen=RECENT_EVENTS)
         # statistics
         self.overruns = 0
         self.skipped_ns = 0
         self.divergences = 0
+        self.reinitialisations = 0
+        self.last_reinitialisation: tuple[int, str] | None = None  # (model step, reason)
         self.nonconverged_steps = 0
         self.max_iterations = 0
         self.step_wall_time = 0.0
         self.late_inputs = 0
+        self.engine_events = 0
+        self.dropped_samples = 0
+        self.dropped_alarms = 0
+        self.coalesced_inputs = 0
+        self.load_ratio = 0.0
+        self.startup_step_cost: float | None = None
 
     # -- time
     @property
@@ -367,11 +517,18 @@ class TwinCore:
         return self._snapshot
 
     def start(self, t0_ns: int) -> None:
-        """Pin model time 0 to clock time ``t0_ns`` and emit the t = 0 sample."""
+        """Pin model time 0 to clock time ``t0_ns`` and emit the t = 0 sample.
+
+        Alarm lines raised before (no clock yet, a slow start-up step) are stamped ``t0_ns``.
+        """
         if self._t0_ns is not None:
             return
         self._t0_ns = int(t0_ns)
-        self._pending = [(max(stamp, self._t0_ns), kind, value) for stamp, kind, value in self._pending]
+        self._pending = [p._replace(stamp_ns=max(p.stamp_ns, self._t0_ns)) for p in self._pending]
+        self._alarm_events = deque(e._replace(stamp_ns=self._t0_ns) if e.stamp_ns <= 0 else e
+                                   for e in self._alarm_events)
+        for alarm in self._alarms.values():
+            alarm.last_active_ns = max(alarm.last_active_ns, self._t0_ns)
         self._emit_sample()
 
     def lag_ns(self, clock_ns: int) -> int:
@@ -415,37 +572,108 @@ class TwinCore:
             f"skipped {skipped / NS:.3f} s, {self.skipped_ns / NS:.3f} s in all",
         )
 
+    # -- start-up check
+    def measure_step_cost(self, steps: int = 20) -> float:
+        """Wall time of one engine step (s, median of ``steps``) on a copy of the engine, surface held.
+
+        The live node calls it at start-up to warn at once when ``dt`` cannot run in real time
+        (:meth:`check_real_time`).  The copy leaves the twin's own engine untouched.
+        """
+        import copy
+
+        engine = copy.deepcopy(self.engine)
+        command = SurfaceCommand()
+        engine.step(self._dt, command)  # first call: caches, numba dispatch
+        costs = []
+        for _ in range(max(1, steps)):
+            wall = time.perf_counter()
+            engine.step(self._dt, command)
+            costs.append(time.perf_counter() - wall)
+        self.startup_step_cost = float(np.median(costs))
+        return self.startup_step_cost
+
+    def check_real_time(self, step_cost: float, *, margin: float = 0.8, stamp_ns: int | None = None) -> bool:
+        """Raise (or clear) ``REAL TIME`` when one step costs more than ``margin`` × dt; True if it fits."""
+        fits = step_cost <= margin * self._dt
+        self.set_condition(
+            "REAL TIME",
+            not fits,
+            f"one model step costs {step_cost * 1e6:.0f} µs, more than {margin:.0%} of dt = {self._dt * 1e6:.0f} µs: "
+            "the twin cannot keep up with the clock and will skip model time (overruns); "
+            "raise dt or coarsen the mesh (solver.element_length)",
+            stamp_ns,
+        )
+        return fits
+
     # -- inputs
     def receive(self, kind: InputKind, value: float, stamp_ns: int | None) -> Rejection | None:
         """Take one input value (SI) received at clock time ``stamp_ns`` (None: before start).
 
-        Returns the :class:`Rejection` if the value is not finite or beyond its limit.
+        Returns the :class:`Rejection` if the value is not finite, beyond its limit,
+        or an implausible jump from the last accepted reading (module docstring).
         """
         entry = self._inputs[kind]
+        stamp = None if stamp_ns is None else int(stamp_ns)
+        self._measure_period(entry, stamp)
         reason = self._validate(kind, value)
+        reanchor = False
+        if reason is not None:
+            entry.candidate, entry.streak = None, 0
+        elif kind.drives_model:
+            number = float(value)
+            reason = self._jump(kind, entry.good, number, stamp)
+            if reason is not None:
+                consistent = entry.candidate is not None and self._jump(kind, entry.candidate, number, stamp) is None
+                entry.streak = entry.streak + 1 if consistent else 1
+                entry.candidate = (number, stamp)
+                if entry.streak >= self.settings.limits.reanchor_readings:
+                    reanchor, reason = True, None
         if reason is not None:
             entry.rejected += 1
+            entry.rejecting = True
             entry.last_rejection = reason
             self._raise_alarm(
                 f"INPUT REJECTED {kind.value}",
                 f"{reason}; {entry.rejected} rejected on {kind.value}, never fed to the model",
-                stamp_ns,
+                stamp,
             )
             return Rejection(kind, value, reason)
+        number = float(value)
         entry.received += 1
-        if self._t0_ns is None or stamp_ns is None:
-            stamp = self._t0_ns if self._t0_ns is not None else -1
+        entry.rejecting = False
+        entry.good = (number, stamp)
+        entry.candidate, entry.streak = None, 0
+        if reanchor:
+            entry.reanchors += 1
+            what = ("re-referenced so that the surface does not jump" if kind is InputKind.WINCH_POSITION
+                    else "taken as the new level")
+            self._raise_alarm(
+                f"INPUT RE-ANCHORED {kind.value}",
+                f"{self.settings.limits.reanchor_readings} consecutive consistent readings at "
+                f"{number:g} {kind.topic.unit}: {what} ({entry.reanchors} so far)",
+                stamp,
+                reraise=True,
+            )
+        if self._t0_ns is None or stamp is None:
+            at = self._t0_ns if self._t0_ns is not None else -1
         else:
-            stamp = int(stamp_ns)
-            if stamp < self.model_stamp_ns:
+            at = stamp
+            if at < self.model_stamp_ns:
                 self.late_inputs += 1
-                stamp = self.model_stamp_ns
+                at = self.model_stamp_ns
         if kind.drives_model:
-            self._pending.append((stamp, kind, float(value)))
+            self._pending.append(_Pending(at, kind, number, reanchor))
+            if len(self._pending) > MAX_PENDING_INPUTS:
+                self._coalesce_pending()
         else:
-            entry.value = float(value)
-            entry.stamp_ns = stamp
+            entry.value = number
+            entry.stamp_ns = at
         return None
+
+    def count_dropped(self, kind: InputKind, count: int) -> None:
+        """Messages of ``kind`` the transport lost (a gap in the publisher's sequence numbers)."""
+        if count > 0:
+            self._inputs[kind].dropped += int(count)
 
     def _validate(self, kind: InputKind, value: float) -> str | None:
         try:
@@ -459,20 +687,77 @@ class TwinCore:
             return f"value {number:g} {kind.topic.unit} is beyond the believable limit ±{limit:g} {kind.topic.unit}"
         return None
 
+    def _jump(self, kind: InputKind, reference: tuple[float, int | None] | None, value: float,
+              stamp: int | None) -> str | None:
+        """Why going from ``reference`` (value, stamp) to ``value`` at ``stamp`` is implausible, or None."""
+        rate = self.settings.limits.rate_limit(kind)
+        if rate is None or reference is None:
+            return None
+        limit, what, rate_unit = rate
+        before, then = reference
+        floor = self.settings.limits.jump_interval
+        interval = floor if then is None or stamp is None else max((stamp - then) / NS, floor)
+        implied = abs(value - before) / interval
+        if implied <= limit:
+            return None
+        unit = kind.topic.unit
+        return (f"reading {value:g} {unit} after {before:g} {unit} implies a {what} of at least {implied:.3g} "
+                f"{rate_unit}, beyond the limit {limit:g} {rate_unit}")
+
+    def _measure_period(self, entry: _Input, stamp: int | None) -> None:
+        """Track the input's period; diagnose an ``input_timeout`` below it (the stale state would flap)."""
+        if stamp is None:
+            return
+        if entry.last_arrival_ns is not None and stamp >= entry.last_arrival_ns:
+            entry.intervals.append(stamp - entry.last_arrival_ns)
+        entry.last_arrival_ns = stamp
+        period = entry.period_s
+        too_long = period is not None and period > self.settings.input_timeout
+        if too_long != entry.period_too_long:
+            entry.period_too_long = too_long
+            self.set_condition(
+                f"INPUT TIMEOUT {entry.kind.value}",
+                too_long,
+                f"input_timeout {self.settings.input_timeout:g} s is below the period of {entry.kind.value} "
+                f"({period or 0.0:.3g} s between messages): the input goes stale between messages; "
+                "raise input_timeout above the period",
+                stamp,
+            )
+
+    def _coalesce_pending(self) -> None:
+        """Keep the latest pending value of each input (the model is not advancing to take them).
+
+        A dropped depth-counter re-anchor moves to the kept reading, so the surface still does not jump.
+        """
+        latest: dict[InputKind, int] = {}
+        reanchor = False
+        for index, item in enumerate(self._pending):
+            latest[item.kind] = index
+            reanchor = reanchor or (item.kind is InputKind.WINCH_POSITION and item.reanchor)
+        keep = sorted(latest.values())
+        self.coalesced_inputs += len(self._pending) - len(keep)
+        kept = [self._pending[i] for i in keep]
+        self._pending = [p._replace(reanchor=p.reanchor or (reanchor and p.kind is InputKind.WINCH_POSITION))
+                         for p in kept]
+
     def _apply_pending(self, start_ns: int) -> None:
         """Make the inputs stamped at or before ``start_ns`` current (in arrival order)."""
         if not self._pending:
             return
         keep = []
-        for stamp, kind, value in self._pending:
-            if stamp > start_ns:
-                keep.append((stamp, kind, value))
+        for item in self._pending:
+            if item.stamp_ns > start_ns:
+                keep.append(item)
                 continue
+            kind, value = item.kind, item.value
             entry = self._inputs[kind]
             if kind in (InputKind.WINCH_VELOCITY, InputKind.WINCH_POSITION) and kind is not self._axial_mode:
                 self._switch_axial_mode(kind, value)
+            elif item.reanchor and kind is InputKind.WINCH_POSITION and entry.value is not None:
+                # a counter reset: the commanded surface position stays where it is
+                self._position_offset = entry.value + self._position_offset - value
             entry.value = value
-            entry.stamp_ns = max(stamp, self._t0_ns or 0)
+            entry.stamp_ns = max(item.stamp_ns, self._t0_ns or 0)
         self._pending = keep
 
     def _switch_axial_mode(self, kind: InputKind, value: float) -> None:
@@ -507,6 +792,7 @@ class TwinCore:
 
     def _update_input_levels(self, clock_ns: int) -> None:
         timeout = round(self.settings.input_timeout * NS)
+        hold = round(self.settings.alarm_clear_hold * NS)
         for kind, entry in self._inputs.items():
             age = self._age_ns(kind, clock_ns)
             if age is None:
@@ -517,23 +803,42 @@ class TwinCore:
                 level = WARN
             else:
                 level = OK
-            if level != entry.level and kind.drives_model:
-                if level > OK and age is not None:
-                    policy = {
-                        InputKind.WINCH_VELOCITY: "surface held (velocity 0)",
-                        InputKind.WINCH_POSITION: "depth counter held",
-                        InputKind.TOP_DRIVE_SPEED: "rotary speed held at its last value",
-                    }[kind]
-                    self._raise_alarm(
-                        f"STALE INPUT {kind.value}",
-                        f"{_LEVEL_NAMES[level]}: no valid message for {age / NS:.2f} s "
-                        f"(input_timeout {self.settings.input_timeout:g} s); {policy}",
-                        clock_ns,
-                        reraise=True,
-                    )
-                else:
-                    self._clear_alarm(f"STALE INPUT {kind.value}", clock_ns)
             entry.level = level
+            if kind.drives_model and entry.stamp_ns is not None:
+                self._debounce_stale(entry, level, age or 0, clock_ns, timeout, hold)
+
+    def _debounce_stale(self, entry: _Input, level: int, age: int, clock_ns: int, timeout: int, hold: int) -> None:
+        """The ``STALE INPUT`` alarm of one input, with hysteresis (module docstring)."""
+        code = f"STALE INPUT {entry.kind.value}"
+        assert entry.stamp_ns is not None
+        if level > OK:
+            entry.clear_due_ns = None
+            entry.stale_since_ns = entry.stamp_ns + timeout
+            if level > entry.alarm_level:
+                policy = {
+                    InputKind.WINCH_VELOCITY: "surface held (velocity 0)",
+                    InputKind.WINCH_POSITION: "depth counter held",
+                    InputKind.TOP_DRIVE_SPEED: "rotary speed held at its last value",
+                }[entry.kind]
+                self._raise_alarm(
+                    code,
+                    f"{_LEVEL_NAMES[level]}: no valid message for {age / NS:.2f} s "
+                    f"(input_timeout {self.settings.input_timeout:g} s); {policy}",
+                    clock_ns,
+                    reraise=True,
+                )
+                entry.alarm_level = level
+            return
+        if entry.alarm_level == OK:
+            return
+        if entry.clear_due_ns is None:
+            spell = entry.stamp_ns - (entry.stale_since_ns if entry.stale_since_ns is not None else entry.stamp_ns)
+            # after a real outage a message clears at once; after a short spell it must stay fresh for `hold`
+            entry.clear_due_ns = entry.stamp_ns if spell >= hold else entry.stamp_ns + hold
+        if clock_ns >= entry.clear_due_ns:
+            self._clear_alarm(code, clock_ns)
+            entry.alarm_level = OK
+            entry.clear_due_ns = entry.stale_since_ns = None
 
     # -- stepping
     def _step(self) -> None:
@@ -550,7 +855,12 @@ class TwinCore:
             return
         self.step_wall_time += time.perf_counter() - wall
         self._steps += 1
+        self._drain_engine_events()
         state = self.engine.state
+        problem = self._implausible(state.tension, state.torque, float(state.hookload))
+        if problem is not None:
+            self._reinitialise("MODEL IMPLAUSIBLE", problem)
+            return
         iterations, converged = int(state.iterations), bool(state.converged)
         self.max_iterations = max(self.max_iterations, iterations)
         if not converged:
@@ -559,15 +869,53 @@ class TwinCore:
         if self._steps % self.settings.publish_every == 0:
             self._emit_sample()
 
+    def _drain_engine_events(self) -> None:
+        """Move the engine's events into the bounded :attr:`recent_events` (the engine's list would grow)."""
+        pop = getattr(self.engine, "pop_events", None)
+        if pop is not None:
+            events = list(pop())
+        elif self.engine.events:
+            events = list(self.engine.events)
+            self.engine.events.clear()
+        else:
+            return
+        self.engine_events += len(events)
+        self.recent_events.extend(events)
+
+    def _implausible(self, tension: np.ndarray, torque: np.ndarray, hookload: float) -> str | None:
+        """Why the state is not believable (non-finite, or tension beyond the breaking-load multiple), or None."""
+        ratios = np.abs(tension) * self._inverse_breaking
+        ratio = float(np.max(ratios))
+        if ratio <= self.settings.breaking_load_factor and math.isfinite(float(np.sum(torque))) \
+                and math.isfinite(hookload):
+            self.load_ratio = ratio
+            return None
+        if not (math.isfinite(ratio) and math.isfinite(float(np.sum(torque))) and math.isfinite(hookload)):
+            bad = np.flatnonzero(~(np.isfinite(tension) & np.isfinite(torque)))
+            where = f" at {self._element_md[bad[0]]:.1f} m" if bad.size else ""
+            return f"non-finite tension, torque or hook load{where} at model time {self.model_time:.4f} s"
+        e = int(np.argmax(ratios))
+        return (f"tension {tension[e]:.4g} N at {self._element_md[e]:.1f} m is {ratio:.3g} × the estimated breaking "
+                f"load {self.breaking_load[e]:.4g} N there (limit {self.settings.breaking_load_factor:g} ×) at model "
+                f"time {self.model_time:.4f} s")
+
     def _diverged(self, err: ConvergenceError) -> None:
         """Divergence: alarm, rebuild the engine from its initial state, go on."""
         self.divergences += 1
+        self._reinitialise("SOLVER DIVERGED", str(err))
+
+    def _reinitialise(self, code: str, reason: str) -> None:
+        """Alarm ``code``, then rebuild the engine at rest under the current inputs (ERROR in /diagnostics)."""
+        self.reinitialisations += 1
+        self.last_reinitialisation = (self._steps, f"{code}: {reason}")
         self._raise_alarm(
-            "SOLVER DIVERGED",
-            f"{err}; model rebuilt from its initial state ({self.divergences} so far)",
+            code,
+            f"{reason}; model re-initialised from its initial state under the current inputs "
+            f"({self.reinitialisations} re-initialisations so far)",
             reraise=True,
         )
         self.engine = self._factory(self.scenario)
+        self._drain_engine_events()
         self._snapshot = self.engine.snapshot()
         self._snapshot_step = self._steps
         if self._axial_mode is InputKind.WINCH_POSITION:
@@ -580,6 +928,10 @@ class TwinCore:
         snap = self.snapshot
         tension = np.asarray(snap.tension, dtype=float)
         torque = np.asarray(snap.torque, dtype=float)
+        limit = self.settings.max_pending
+        if limit is not None and len(self._samples) >= limit:
+            self._samples.popleft()
+            self.dropped_samples += 1
         self._samples.append(
             Sample(
                 stamp_ns=self.model_stamp_ns,
@@ -599,8 +951,22 @@ class TwinCore:
 
     def pop_samples(self) -> list[Sample]:
         """Output samples produced since the last call (model time order)."""
-        out, self._samples = self._samples, []
+        out = list(self._samples)
+        self._samples.clear()
         return out
+
+    @property
+    def pending_counts(self) -> dict[str, int]:
+        """Lengths of the core's buffers (bounded; the memory test and bench read them)."""
+        return {
+            "samples": len(self._samples),
+            "alarm_lines": len(self._alarm_events),
+            "active_alarms": len(self._alarms),
+            "pending_inputs": len(self._pending),
+            "engine_events": len(getattr(self.engine, "events", ())),
+            "recent_events": len(self.recent_events),
+            "period_intervals": max(len(e.intervals) for e in self._inputs.values()),
+        }
 
     # -- alarms
     def _check_loads(self, tension: np.ndarray, torque: np.ndarray, converged: bool, iterations: int) -> None:
@@ -644,32 +1010,49 @@ class TwinCore:
                 f"no convergence at model time {self.model_time:.4f} s after {iterations} iterations",
             )
 
+    def _append_alarm_event(self, event: AlarmEvent) -> None:
+        limit = self.settings.max_pending
+        if limit is not None and len(self._alarm_events) >= limit:
+            self._alarm_events.popleft()
+            self.dropped_alarms += 1
+        self._alarm_events.append(event)
+
     def _raise_alarm(self, code: str, text: str, stamp_ns: int | None = None, *, reraise: bool = False) -> None:
         stamp = self.model_stamp_ns if stamp_ns is None else int(stamp_ns)
         current = self._alarms.get(code)
         if current is None or reraise:
-            self._alarm_events.append(AlarmEvent(stamp, code, True, text))
+            self._append_alarm_event(AlarmEvent(stamp, code, True, text))
             self._alarms[code] = _Alarm(text, stamp)
         else:
             current.last_active_ns = max(current.last_active_ns, stamp)
 
     def _clear_alarm(self, code: str, stamp_ns: int) -> None:
         if self._alarms.pop(code, None) is not None:
-            self._alarm_events.append(AlarmEvent(stamp_ns, code, False, "back to normal"))
+            self._append_alarm_event(AlarmEvent(stamp_ns, code, False, "back to normal"))
+
+    def set_condition(self, code: str, active: bool, text: str = "", stamp_ns: int | None = None) -> None:
+        """Raise (once) or clear an alarm whose condition the caller tracks (codes in :data:`HELD_ALARMS`)."""
+        if active:
+            if code not in self._alarms:
+                self._raise_alarm(code, text, stamp_ns)
+        else:
+            self._clear_alarm(code, self.model_stamp_ns if stamp_ns is None else int(stamp_ns))
 
     def _expire_alarms(self) -> None:
         hold = round(self.settings.alarm_clear_hold * NS)
         now = self.model_stamp_ns
         for code in list(self._alarms):
-            if code.startswith("STALE INPUT"):
+            if code.startswith(HELD_ALARMS):
                 continue
             if now - self._alarms[code].last_active_ns > hold:
                 self._clear_alarm(code, now)
 
     def pop_alarms(self) -> list[AlarmEvent]:
         """Alarm lines produced since the last call."""
-        self._expire_alarms()
-        out, self._alarm_events = self._alarm_events, []
+        if self._t0_ns is not None:
+            self._expire_alarms()
+        out = list(self._alarm_events)
+        self._alarm_events.clear()
         return out
 
     @property
@@ -678,7 +1061,7 @@ class TwinCore:
 
     # -- reporting
     def input_status(self, kind: InputKind, clock_ns: int) -> tuple[int, float | None, int, int]:
-        """(level, age s or None, received, rejected) of one input."""
+        """(level by age, age s or None, received, rejected) of one input."""
         entry = self._inputs[kind]
         age = self._age_ns(kind, clock_ns)
         return entry.level, (None if age is None else age / NS), entry.received, entry.rejected
@@ -686,9 +1069,24 @@ class TwinCore:
     def input_value(self, kind: InputKind) -> float | None:
         return self._inputs[kind].value
 
+    def input_counts(self, kind: InputKind) -> dict[str, int]:
+        """received, rejected, dropped and reanchors of one input."""
+        e = self._inputs[kind]
+        return {"received": e.received, "rejected": e.rejected, "dropped": e.dropped, "reanchors": e.reanchors}
+
     def diagnostics(self, clock_ns: int, window: Mapping[str, float] | None = None) -> list[DiagnosticEntry]:
-        """The ``/diagnostics`` statuses: timing (with ``window`` values the node measures), inputs, solver, alarms."""
-        values = {k: f"{v:.6g}" for k, v in (window or {}).items()}
+        """The ``/diagnostics`` statuses: timing (with ``window`` values the node measures), inputs, solver,
+        model, alarms.
+
+        Levels: timing ERROR when the window skipped more than half of its clock time (the model
+        cannot keep up: ``max_lag`` too small for the tick, or ``dt`` too small for the machine),
+        WARN after any overrun or with ``REAL TIME`` active; an input ERROR when its period is above
+        ``input_timeout`` or it is stale beyond 5 × ``input_timeout``, WARN while stale, while its latest
+        reading was rejected or while its stale alarm waits to clear; model ERROR for
+        :data:`MODEL_ERROR_HOLD` s after a re-initialisation, then WARN.
+        """
+        window = window or {}
+        values = {k: f"{v:.6g}" for k, v in window.items()}
         values.update(
             {
                 "model_time_s": f"{self.model_time:.6f}",
@@ -699,28 +1097,29 @@ class TwinCore:
                 "skipped_time_s": f"{self.skipped_ns / NS:.6f}",
                 "max_lag_s": f"{self.settings.max_lag:g}",
                 "step_cost_us": f"{(self.step_wall_time / self._steps * 1e6) if self._steps else 0.0:.3f}",
+                "dropped_samples": str(self.dropped_samples),
+                "dropped_alarm_lines": str(self.dropped_alarms),
+                "coalesced_inputs": str(self.coalesced_inputs),
             }
         )
-        timing_level = WARN if self.overruns else OK
-        timing_text = f"{self.overruns} overruns, {self.skipped_ns / NS:.3f} s skipped" if self.overruns else "on time"
+        if self.startup_step_cost is not None:
+            values["startup_step_cost_us"] = f"{self.startup_step_cost * 1e6:.3f}"
+        timing_level, timing_text = OK, "on time"
+        if self.overruns:
+            timing_level = WARN
+            timing_text = f"{self.overruns} overruns, {self.skipped_ns / NS:.3f} s skipped"
+        if "REAL TIME" in self._alarms:
+            timing_level = max(timing_level, WARN)
+            timing_text += "; a step costs more than dt allows (REAL TIME)"
+        clock_window = window.get("window_clock_s", 0.0)
+        if clock_window > 0 and window.get("window_skipped_s", 0.0) > 0.5 * clock_window:
+            timing_level = ERROR
+            timing_text = (f"the model skipped {window['window_skipped_s']:.3f} s of the last {clock_window:.3f} s: "
+                           f"it cannot keep up (max_lag {self.settings.max_lag:g} s, dt {self._dt:g} s); "
+                           + timing_text)
         entries = [DiagnosticEntry(timing_level, "athena_twin: timing", timing_text, values)]
         for kind in InputKind:
-            level, age, received, rejected = self.input_status(kind, clock_ns)
-            entry = self._inputs[kind]
-            if age is None:
-                text = "no data yet" + (" (surface held)" if kind is InputKind.WINCH_VELOCITY else "")
-            else:
-                text = {OK: "ok", WARN: "stale", ERROR: "stale (error)"}[level]
-            if rejected:
-                text += f"; {rejected} rejected (last: {entry.last_rejection})"
-                level = max(level, WARN)
-            ivalues = {
-                "age_s": "never" if age is None else f"{age:.6f}",
-                "received": str(received),
-                "rejected": str(rejected),
-                "value": "none" if entry.value is None else f"{entry.value:.6g}",
-            }
-            entries.append(DiagnosticEntry(level, f"athena_twin: input {kind.value}", text, ivalues))
+            entries.append(self._input_diagnostic(kind, clock_ns))
         svalues = {
             "iterations": str(int(self.engine.state.iterations)),
             "max_iterations": str(self.max_iterations),
@@ -730,6 +1129,7 @@ class TwinCore:
         solver_level = ERROR if self.divergences else (WARN if self.nonconverged_steps else OK)
         entries.append(DiagnosticEntry(solver_level, "athena_twin: solver", "converging" if solver_level == OK
                                        else "convergence problems", svalues))
+        entries.append(self._model_diagnostic())
         active = self.active_alarms
         entries.append(
             DiagnosticEntry(
@@ -740,6 +1140,65 @@ class TwinCore:
             )
         )
         return entries
+
+    def _input_diagnostic(self, kind: InputKind, clock_ns: int) -> DiagnosticEntry:
+        level, age, received, rejected = self.input_status(kind, clock_ns)
+        entry = self._inputs[kind]
+        if age is None:
+            text = "no data yet" + (" (surface held)" if kind is InputKind.WINCH_VELOCITY else "")
+        else:
+            text = {OK: "ok", WARN: "stale", ERROR: "stale (error)"}[level]
+        if entry.alarm_level > OK and level == OK:
+            text += "; fresh again, stale alarm clears after a steady spell"
+            level = WARN
+        if entry.rejecting:
+            text += f"; latest reading rejected ({entry.last_rejection})"
+            level = max(level, WARN)
+        elif rejected:
+            text += f"; {rejected} rejected before (last: {entry.last_rejection})"
+        if entry.dropped:
+            text += f"; {entry.dropped} lost by the transport"
+        period = entry.period_s
+        if entry.period_too_long:
+            text += (f"; input_timeout {self.settings.input_timeout:g} s is below its period {period or 0.0:.3g} s "
+                     "(raise input_timeout)")
+            level = ERROR
+        ivalues = {
+            "age_s": "never" if age is None else f"{age:.6f}",
+            "received": str(received),
+            "rejected": str(rejected),
+            "dropped": str(entry.dropped),
+            "reanchors": str(entry.reanchors),
+            "period_s": "unknown" if period is None else f"{period:.6f}",
+            "value": "none" if entry.value is None else f"{entry.value:.6g}",
+        }
+        return DiagnosticEntry(level, f"athena_twin: input {kind.value}", text, ivalues)
+
+    def _model_diagnostic(self) -> DiagnosticEntry:
+        mvalues = {
+            "reinitialisations": str(self.reinitialisations),
+            "load_ratio": f"{self.load_ratio:.6g}",
+            "breaking_load_factor": f"{self.settings.breaking_load_factor:g}",
+            "engine_events": str(self.engine_events),
+        }
+        if self.last_reinitialisation is None:
+            return DiagnosticEntry(OK, "athena_twin: model", "plausible", mvalues)
+        step, reason = self.last_reinitialisation
+        ago = (self._steps - step) * self._dt
+        mvalues["last_reinitialisation_s"] = f"{step * self._dt:.6f}"
+        level = ERROR if ago <= MODEL_ERROR_HOLD else WARN
+        return DiagnosticEntry(level, "athena_twin: model",
+                               f"re-initialised {ago:.1f} s ago ({self.reinitialisations} in all): {reason}", mvalues)
+
+
+def element_breaking_load(engine: Engine) -> np.ndarray:
+    """Estimated breaking load of each element, N: its section's steel area × :data:`YIELD_STRESS`.
+
+    ``A = π(OD² − ID²)/4`` for a tube, ``π d²/4`` for a cable (its whole cross-section), as
+    :mod:`athena_ros.model.sections` computes it.
+    """
+    area = np.asarray(engine.mesh.element_property("area"), dtype=float)
+    return np.maximum(area, 1e-12) * YIELD_STRESS
 
 
 def window_stats(lags: Sequence[float]) -> dict[str, float]:
