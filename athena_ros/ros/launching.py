@@ -42,11 +42,11 @@ def _typed(name: str, text: str) -> ParamValue:
         if word in _TRUE | _FALSE:
             return word in _TRUE
         raise InputError(f"launch argument {name}:={text!r} must be true or false")
-    if kind is float:
+    if kind in (float, int):
         try:
-            return float(text)
+            return kind(text)  # type: ignore[no-any-return]
         except ValueError:
-            raise InputError(f"launch argument {name}:={text!r} must be a number") from None
+            raise InputError(f"launch argument {name}:={text!r} must be a {'number' if kind is float else 'whole number'}") from None
     return text
 
 
