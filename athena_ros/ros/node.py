@@ -401,11 +401,16 @@ class TwinNode(Node):
         waiting = self.core.active_alarms.get("NO CLOCK")
         level = ERROR if waiting else OK
         text = waiting or "waiting for the first /clock (use_sim_time)"
-        entry = DiagnosticEntry(level, "athena_twin: timing", text, {"model_time_s": "0", "started": "false"})
+        active = self.core.active_alarms
+        entries = [
+            DiagnosticEntry(level, "athena_twin: timing", text, {"model_time_s": "0", "started": "false"}),
+            DiagnosticEntry(ERROR if waiting else (1 if active else OK), "athena_twin: alarms",
+                            f"{len(active)} active" if active else "none", dict(active)),
+        ]
         stamp = time.time_ns()
         msg = DiagnosticArray()
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, NS)
-        msg.status = [self._status(entry)]
+        msg.status = [self._status(e) for e in entries]
         self._publish(topics.DIAGNOSTICS, msg, stamp)
 
     @staticmethod

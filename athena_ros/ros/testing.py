@@ -59,11 +59,13 @@ class TwinProcess:
         log: Path,
         params_file: Path | None = None,
         env: Mapping[str, str] | None = None,
+        extra_args: Sequence[str] = (),
     ) -> None:
         args = [sys.executable, "-m", "athena_ros.ros.node", "--ros-args"]
         if params_file is not None:
             args += ["--params-file", str(params_file)]
         args += parameter_args(parameters)
+        args += list(extra_args)
         self.args = args
         self.log_path = log
         self._log = log.open("wb")
@@ -166,6 +168,23 @@ class RosPeer:
 
         self.publisher(spec).publish(Float64(data=float(value)))
 
+    def publish_clock(self, stamp_ns: int) -> None:
+        """Publish ``/clock`` at ``stamp_ns`` (as ``athena play`` does)."""
+        from rosgraph_msgs.msg import Clock
+
+        if "/clock" not in self._publishers:
+            from athena_ros.ros.node import qos_profile
+
+            self._publishers["/clock"] = self.node.create_publisher(Clock, "/clock", qos_profile(QosKind.RELIABLE))
+        msg = Clock()
+        msg.clock.sec, msg.clock.nanosec = divmod(int(stamp_ns), 1_000_000_000)
+        self._publishers["/clock"].publish(msg)
+
+    def result(self, future: Any, timeout: float = 20.0) -> Any:
+        """Spin until an rclpy future (a service call) is done; its result."""
+        self.wait_until(future.done, timeout, "a service reply")
+        return future.result()
+
     def spin_for(self, seconds: float) -> None:
         end = time.monotonic() + seconds
         while True:
@@ -200,6 +219,14 @@ def diagnostic_values(msg: Any, name: str) -> dict[str, str] | None:
     for status in msg.status:
         if status.name == name:
             return {kv.key: kv.value for kv in status.values}
+    return None
+
+
+def diagnostic_message(msg: Any, name: str) -> str | None:
+    """The message text of the status ``name`` in a DiagnosticArray, or None."""
+    for status in msg.status:
+        if status.name == name:
+            return str(status.message)
     return None
 
 
