@@ -599,7 +599,11 @@ def write_simulation_bag(
     hookload = np.asarray(ch["hookload"], dtype=float)
     surface_torque = np.asarray(ch["surface_torque"], dtype=float)
     jar_force = np.asarray(ch["jar.force"], dtype=float) if "jar.force" in ch else np.zeros_like(times)
-    bottom_torque = torque[:, -1]
+    # The bottom probe's values (README "What each probe reports"): the bottom's applied load.
+    bottom_torque = np.asarray(ch["bottom.torque"], dtype=float) if "bottom.torque" in ch else torque[:, -1]
+    downhole_tension = tension[:, downhole_node]
+    if downhole_node == node_md.size - 1 and "bottom.tension" in ch:
+        downhole_tension = np.asarray(ch["bottom.tension"], dtype=float)
     out = Path(path)
     with BagWriter(out, flush_interval=math.inf, custom_data={"source": "athena simulate"}) as bag:
         inputs = [topics.WINCH_VELOCITY] + ([topics.TOP_DRIVE_SPEED] if rotating else [])
@@ -610,7 +614,7 @@ def write_simulation_bag(
             bag.write(topics.WINCH_VELOCITY.bag_name, stamp, float64(velocity[k]))
             if rotating and rotary_arr is not None and math.isfinite(rotary_arr[k]):
                 bag.write(topics.TOP_DRIVE_SPEED.bag_name, stamp, float64(rotary_arr[k]))
-            bag.write(topics.DOWNHOLE_TENSION.bag_name, stamp, float64(tension[k, downhole_node]))
+            bag.write(topics.DOWNHOLE_TENSION.bag_name, stamp, float64(downhole_tension[k]))
             bag.write(topics.DOWNHOLE_TORQUE.bag_name, stamp, float64(bottom_torque[k]))
             bag.write(topics.HOOKLOAD_PREDICTED.bag_name, stamp, float64(hookload[k]))
             bag.write(topics.TORQUE_PREDICTED.bag_name, stamp, float64(surface_torque[k]))

@@ -107,14 +107,14 @@ class _Sampler:
         rows = self.rows
         out: dict[str, NDArray] = {}  # type: ignore[type-arg]
         for name in self.probe_names:
-            i = rows[0].probe_nodes[name]
-            out[f"{name}.tension"] = np.array([r.tension[i] for r in rows])
-            out[f"{name}.torque"] = np.array([r.torque[i] for r in rows])
-            out[f"{name}.displacement"] = np.array([r.displacement[i] for r in rows])
-            out[f"{name}.velocity"] = np.array([r.velocity[i] for r in rows])
-            out[f"{name}.rpm"] = np.array([r.rotary_speed[i] for r in rows]) * RAD_PER_S_TO_RPM
-            out[f"{name}.normal_force"] = np.array([r.normal_force[i] for r in rows])
-            out[f"{name}.stuck"] = np.array([int(r.stuck[i]) for r in rows])
+            values = [r.probe(name) for r in rows]  # what each probe reports: Snapshot.probe
+            out[f"{name}.tension"] = np.array([v.tension for v in values])
+            out[f"{name}.torque"] = np.array([v.torque for v in values])
+            out[f"{name}.displacement"] = np.array([v.displacement for v in values])
+            out[f"{name}.velocity"] = np.array([v.velocity for v in values])
+            out[f"{name}.rpm"] = np.array([v.rotary_speed for v in values]) * RAD_PER_S_TO_RPM
+            out[f"{name}.normal_force"] = np.array([v.normal_force for v in values])
+            out[f"{name}.stuck"] = np.array([int(v.stuck) for v in values])
         out["hookload"] = np.array([r.hookload for r in rows])
         out["surface_torque"] = np.array([r.surface_torque for r in rows])
         out["jar.state"] = np.array([r.jar_state for r in rows])

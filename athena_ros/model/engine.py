@@ -154,17 +154,33 @@ class Snapshot:
     top_drive_mode: str
     buckling: NDArray[np.int64]  # (n+1,) 0 none, 1 sinusoidal, 2 helical
     probe_nodes: dict[str, int] = field(default_factory=dict)
+    #: (n+1,) tension and torque *at* each node's point (see :func:`point_values`); node 0 the surface
+    #: reactions, node n the bottom's applied load.  ``tension``/``torque`` are the element above.
+    tension_at_node: FloatArray | None = None
+    torque_at_node: FloatArray | None = None
+    bottom_held: bool = False  # a stuck / stuck_until bottom holds the bottom node axially
 
     def probe(self, name: str) -> ProbeValues:
+        """What probe ``name`` reports (README "What each probe reports").
+
+        Tension and torque at the probe's node point (surface: the hook load
+        and the top-drive torque; bottom: the bottom's applied load; a section
+        top: the force just below the top, the section's own); the kinematics,
+        normal force and stuck flag of the node (the bottom reads stuck while
+        a stuck bottom holds it).
+        """
         i = self.probe_nodes[name]
+        tension = self.tension if self.tension_at_node is None else self.tension_at_node
+        torque = self.torque if self.torque_at_node is None else self.torque_at_node
+        stuck = bool(self.stuck[i]) or (self.bottom_held and i == self.stuck.size - 1)
         return ProbeValues(
-            tension=float(self.tension[i]),
-            torque=float(self.torque[i]),
+            tension=float(tension[i]),
+            torque=float(torque[i]),
             displacement=float(self.displacement[i]),
             velocity=float(self.velocity[i]),
             rotary_speed=float(self.rotary_speed[i]),
             normal_force=float(self.normal_force[i]),
-            stuck=bool(self.stuck[i]),
+            stuck=stuck,
         )
 
 
@@ -197,6 +213,8 @@ class State:
     normal_force: FloatArray  # (n+1,) N
     hookload: float  # surface reaction, N (+ = the surface holds the string up)
     surface_torque: float  # torque the top drive applies at node 0, N·m
+    bottom_force: float = 0.0  # what the bottom condition pulls the bottom node downhole with, N
+    bottom_torque: float = 0.0  # what the bottom condition resists the bottom node's rotation with, N·m
     iterations: int = 0
     converged: bool = True
 
@@ -270,6 +288,7 @@ class Engine:
             or scenario.bottom.condition is BottomCondition.STUCK_UNTIL
         )
         self.probe_nodes = self._probe_nodes()
+        self.below_share = _below_share(mesh)
         self.events: list[Event] = []
         self.state = self._initial_state()
         self.initial_u = self.state.u[0].copy()
@@ -410,6 +429,8 @@ class Engine:
             # The equilibrium held node 0 at u = 0, θ = 0 by the hold springs: their reactions.
             hookload=self.hold_axial * float(u0[0]),
             surface_torque=-self.hold_torsion * float(theta0[0]) if self.mesh.rotation_active[0] else 0.0,
+            # Every bottom hold starts where the free string puts it: only the bit torque acts.
+            bottom_torque=-static_bit if bottom_angle is None else 0.0,
         )
 
     def _equilibrium(
@@ -754,6 +775,19 @@ class Engine:
 
         # The surface reactions (what the hook and the top drive carry), before any re-anchoring.
         hookload = self.hold_axial * (u[0] - surface_position)
+        # The bottom's applied load (model.md §5): hold reaction, formation spring, bit torque.
+        if bottom_axial is not None:
+            bottom_force = self.hold_axial * (bottom_axial - u[-1])
+        elif bottom.condition is BottomCondition.SPRING and bottom.stiffness:
+            bottom_force = bottom.stiffness * (self.initial_u_bottom - u[-1])
+        else:
+            bottom_force = 0.0
+        if not self.rotation:
+            bottom_torque = 0.0
+        elif bottom_angle is not None:
+            bottom_torque = self.hold_torsion * (theta[-1] - bottom_angle)
+        else:
+            bottom_torque = bit_damping * (d[0] * theta[-1] + hist_v_t[-1])
         if not (self.rotation and mesh.rotation_active[0]):
             surface_torque = 0.0
         elif top_drive is TopDriveMode.TORQUE_LIMIT:
@@ -795,6 +829,8 @@ class Engine:
             time=t,
             hookload=hookload,
             surface_torque=surface_torque,
+            bottom_force=bottom_force,
+            bottom_torque=bottom_torque,
             u=np.stack([u, u1, u2]),
             theta=np.stack([theta, th1, th2]),
             dts=(dt, s.dts[0]),
@@ -840,6 +876,8 @@ class Engine:
             e = self.jar.element
             jar_force = float(s.tension[e])
             jar_pos = jar_position(self.jar, s.jar, float(s.u[0][e + 1] - s.u[0][e]))
+        tension_at_node = point_values(s.hookload, s.tension, s.bottom_force, self.below_share)
+        torque_at_node = point_values(s.surface_torque, s.torque, s.bottom_torque, self.below_share)
         return Snapshot(
             time=s.time,
             hookload=s.hookload,
@@ -864,9 +902,48 @@ class Engine:
             top_drive_mode=s.top_drive.value,
             buckling=self.contact.buckling_state(tension),
             probe_nodes=self.probe_nodes,
+            tension_at_node=tension_at_node,
+            torque_at_node=torque_at_node,
+            bottom_held=s.bottom_axial_hold is not None,
         )
 
 
 def _node_values(element_values: FloatArray) -> FloatArray:
     """Per-node value = the element above the node (node 0: element 0)."""
     return np.concatenate([element_values[:1], element_values])
+
+
+def _below_share(mesh: Mesh) -> FloatArray:
+    """s_i: the share of node i's lumped load that comes from its half-element below (see :func:`point_values`).
+
+    The buoyed weight of the two half-elements (their length where a weight is
+    not positive); node 0 has no half above (s₀ = 1), node n none below (s_n = 0).
+    """
+    weight = mesh.element_property("buoyed_weight_per_length") * mesh.element_length
+    length = mesh.element_length.copy()
+    half = np.where(weight > 0.0, weight, length) / 2.0
+    above = np.concatenate([[0.0], half])
+    below = np.concatenate([half, [0.0]])
+    share = below / (above + below)
+    return np.asarray(share, dtype=float)
+
+
+def point_values(top: float, element_values: FloatArray, bottom: float, below_share: FloatArray) -> FloatArray:
+    """Tension (or torque) at each node's own point, from the element values around it.
+
+    Node i stands for the half-elements on either side of it; its lumped load
+    ``L_i = T_above − T_below`` (weight, friction, inertia) is theirs.  At the
+    node's point the tension is the one below plus the below half's share
+    ``T_i = T_below + s_i·(T_above − T_below)``, with the share s_i of the
+    buoyed weight.  It is the soft string's continuous T(s) at the node: exact
+    in static equilibrium (``T = weight below``, any inclination), and the same
+    from either side, so a section top reads its own section's force, not the
+    element of the section above.  ``top`` is the tension "above" node 0 (the
+    surface reaction, so node 0 reads the hook load) and ``bottom`` the one
+    "below" node n (the bottom's applied load, so node n reads it).
+    """
+    extended = np.concatenate([[top], element_values, [bottom]])
+    above, below = extended[:-1], extended[1:]
+    values = below + below_share * (above - below)
+    values[0], values[-1] = top, bottom  # s₀ = 1, s_n = 0 exactly
+    return np.asarray(values, dtype=float)
