@@ -516,3 +516,22 @@ def test_coalescing_keeps_a_depth_counter_re_anchor() -> None:
     assert core.coalesced_inputs > 0
     core.advance_to(at(0.05), skip=False)
     assert core.command(at(0.05)).position == pytest.approx(0.0, abs=1e-12)
+
+
+def test_the_memory_bench_loop_keeps_every_buffer_at_a_few_entries() -> None:
+    """A short run of bench/bench_memory.py (12 s of model time of the jarring demo, the jar firing, an
+    implausible reading every 2 s (6 in all), collected every 4 ms as the node does): lengths only, no RSS."""
+    import importlib.util
+
+    path = Path(__file__).parents[1] / "bench" / "bench_memory.py"
+    spec = importlib.util.spec_from_file_location("bench_memory", path)
+    assert spec is not None and spec.loader is not None
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    result = bench.run(0.2, glitch_seconds=2.0, echo=False)
+    assert result["steps"] == 12_000 and result["samples"] == 601
+    assert result["rejected"] == 6 and result["engine_events"] >= 2
+    longest = result["longest_buffers"]
+    assert longest["samples"] <= 1 and longest["alarm_lines"] <= 3 and longest["pending_inputs"] <= 2
+    assert longest["engine_events"] == 0 and longest["recent_events"] == result["engine_events"]
+    assert longest["period_intervals"] == PERIOD_WINDOW and longest["active_alarms"] <= 2
