@@ -5,13 +5,23 @@ one ``.mcap`` file: profile ``ros2``, schemas ``ros2msg`` (the concatenated
 message definitions rosbag2 writes), messages ``cdr``, zstd-compressed
 chunks.  ``rosbags``, ``mcap`` + ``mcap-ros2-support`` and ``ros2 bag`` read it.
 
-Crash safety.  :class:`BagWriter` closes the open chunk and flushes the file
-every ``flush_interval`` seconds of wall time (and whenever a chunk reaches
-``chunk_size`` bytes), and rewrites ``metadata.yaml`` atomically at each
-flush.  A process killed between flushes leaves a file that ends in the middle
-of a record but whose complete chunks are intact; :func:`read_bag` reads those
-and reports where the readable part ends (:class:`BagError`, or a
-:class:`BagTruncatedWarning` with ``allow_truncated=True``).
+Crash safety.  :class:`BagWriter` commits the open chunk every
+``flush_interval`` seconds of wall time (1 s) and whenever it reaches
+``chunk_size`` bytes (512 KiB), and after every commit the file ends with a
+valid MCAP end (Data End, Footer, magic) and ``metadata.yaml`` holds the
+committed counts: a recorder killed at any moment leaves a bag that rosbags,
+mcap's reader and ``ros2 bag`` read up to the last commit (the class
+docstring gives the details).  Files damaged otherwise (cut short, a bad
+chunk, from another recorder): :func:`read_bag` reads the complete chunks
+before the damage and reports where the readable part ends
+(:class:`BagError`, or a :class:`BagTruncatedWarning` with
+``allow_truncated=True``), and :func:`athena_ros.bag_repair.repair_bag`
+(``athena bag repair``) rewrites them as valid bags with a full summary.
+
+Bad files are :class:`BagError` (exit 2) naming the file and what is wrong:
+not MCAP (a text file named ``.mcap``), an unusable ``metadata.yaml`` (wrong
+types, bad YAML), a schema that cannot be parsed or a message that cannot be
+decoded (naming the topic and time).
 
 Values are SI throughout (REP 103).  Message objects are ``rosbags``
 typestore classes (ROS 2 Jazzy definitions).
@@ -24,19 +34,20 @@ import os
 import struct
 import time
 import warnings
-from collections.abc import Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
-from typing import TYPE_CHECKING, Any, NamedTuple, Protocol
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 import yaml
 import zstandard
+from mcap.data_stream import RecordBuilder
 from mcap.exceptions import McapError
 from mcap.records import Channel, Chunk, DataEnd, Footer, Message, Schema
 from mcap.stream_reader import StreamReader, breakup_chunk
-from mcap.writer import CompressionType
+from mcap.writer import MCAP0_MAGIC, CompressionType
 from mcap.writer import Writer as McapWriter
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 from rosbags.rosbag2.metadata import dump_qos_v9
@@ -64,7 +75,10 @@ __all__ = [
     "float64",
     "float64_array",
     "qos_profiles",
+    "McapScan",
+    "decode",
     "read_bag",
+    "register_schema",
     "scan_bag",
     "string",
     "typestore",
@@ -177,9 +191,57 @@ class _Topic:
     name: str
     msgtype: str
     channel_id: int
-    qos: list[Qos]
+    qos: list[dict[str, Any]]  # offered_qos_profiles as metadata.yaml (version 9) writes them
     type_hash: str
+    encoding: str = "cdr"
     count: int = 0
+
+
+def _record(write: Callable[[RecordBuilder], None]) -> bytes:
+    builder = RecordBuilder()
+    write(builder)
+    return bytes(builder.end())
+
+
+#: What ends the file after every commit while a bag is open: a Data End record, a Footer
+#: without a summary (summary_start 0, CRC 0 = not computed) and the closing magic.  Readers
+#: (rosbags, mcap, ros2 bag) then read the data section linearly; the final close writes the
+#: full summary with its indexes instead.
+_OPEN_TAIL = (
+    _record(DataEnd(data_section_crc=0).write)
+    + _record(Footer(summary_start=0, summary_offset_start=0, summary_crc=0).write)
+    + MCAP0_MAGIC
+)
+
+
+class _PendingStream:
+    """The stream the mcap writer writes to: bytes wait here, in memory, until :class:`BagWriter` commits them.
+
+    ``tell()`` is the file offset the next byte will have, so the mcap
+    writer's chunk and summary offsets are file offsets.
+    """
+
+    def __init__(self) -> None:
+        self.committed = 0
+        self.buffer = bytearray()
+
+    def write(self, data: bytes | bytearray | memoryview) -> int:
+        self.buffer += data
+        return len(data)
+
+    def tell(self) -> int:
+        return self.committed + len(self.buffer)
+
+    def flush(self) -> None:
+        """Nothing: :meth:`BagWriter._commit` decides when bytes reach the file."""
+
+
+def _pwrite_all(fd: int, data: bytes, offset: int) -> None:
+    view = memoryview(data)
+    while view:
+        written = os.pwrite(fd, view, offset)
+        view = view[written:]
+        offset += written
 
 
 class BagWriter:
@@ -189,9 +251,29 @@ class BagWriter:
     ...     bag.add_topic("/downhole/tension", "std_msgs/msg/Float64")
     ...     bag.write("/downhole/tension", 1_000_000, float64(1234.5))
 
-    ``path`` must not exist.  Each chunk is closed and the file flushed at
-    least every ``flush_interval`` seconds of wall time and at ``chunk_size``
-    bytes of uncompressed data, so a crash loses at most that much.
+    ``path`` must not exist.  The MCAP file is ``NAME_0.mcap`` (``NAME`` the
+    folder's name, or ``file_stem`` where the folder is a staging folder that
+    will be renamed).
+
+    Flush policy (crash safety).  Messages collect in an open chunk in
+    memory.  The chunk is closed and *committed* when it reaches
+    ``chunk_size`` bytes uncompressed (default 512 KiB), when a message comes
+    ``flush_interval`` seconds of wall time (default 1 s) after the last
+    commit, at :meth:`flush` and at :meth:`close`.  A commit writes the new
+    chunk (with its message indexes) followed by a valid end of file
+    (:data:`_OPEN_TAIL`: Data End, a Footer without summary, the magic) in
+    one ``pwrite`` at the end of the data, over the previous end of file, and
+    then rewrites ``metadata.yaml`` (atomically, by rename) with the committed
+    counts.  So between commits the file on disk is a complete, valid MCAP
+    file holding every committed message: a process killed at any moment
+    leaves a bag that rosbags, mcap's reader and ``ros2 bag`` open as is,
+    with everything up to the last commit (only a kill inside the commit's
+    ``pwrite`` itself leaves a file without its end; :func:`read_bag` reads
+    that up to its last complete chunk and ``athena bag repair`` rewrites
+    it).  The clean close writes the full summary (schemas, channels,
+    statistics, chunk and metadata indexes) and fsyncs the file.  What a crash
+    loses is the open chunk: at most ``flush_interval`` seconds or
+    ``chunk_size`` bytes of messages.
     """
 
     def __init__(
@@ -202,50 +284,65 @@ class BagWriter:
         chunk_size: int = 512 * 1024,
         compression: bool = True,
         custom_data: Mapping[str, str] | None = None,
+        file_stem: str | None = None,
     ) -> None:
         self.path = Path(path)
         self.flush_interval = flush_interval
         self.chunk_size = chunk_size
         self.compression = CompressionType.ZSTD if compression else CompressionType.NONE
         self.custom_data = dict(custom_data or {})
-        self.mcap_path = self.path / f"{self.path.name}_0.mcap"
+        self.mcap_path = self.path / f"{file_stem or self.path.name}_0.mcap"
         self._topics: dict[str, _Topic] = {}
-        self._schemas: dict[str, int] = {}
+        self._schemas: dict[tuple[str, str, bytes], int] = {}
         self._writer: McapWriter | None = None
-        self._stream: Any = None
+        self._stream = _PendingStream()
+        self._fd: int | None = None
         self._start_ns: int | None = None
         self._end_ns: int | None = None
         self._last_flush = time.monotonic()
+        self._failed = False
+        self.commits = 0
 
     # -- lifecycle
     def open(self) -> BagWriter:
-        if self.path.exists():
+        if os.path.lexists(self.path):
             msg = f"cannot record to {self.path}: it exists already; choose a new directory"
             raise BagError(msg)
         try:
             self.path.mkdir(parents=True)
-            self._stream = self.mcap_path.open("xb")
+            self._fd = os.open(self.mcap_path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0), 0o644)
         except OSError as err:
             msg = f"cannot create bag {self.path}: {err.strerror}"
             raise BagError(msg) from err
-        self._writer = McapWriter(self._stream, chunk_size=self.chunk_size, compression=self.compression)
+        self._writer = McapWriter(self._stream, chunk_size=self.chunk_size, compression=self.compression)  # type: ignore[arg-type]
         self._writer.start(profile="ros2", library="athena_ros")
-        self._stream.flush()
+        self._commit()
         self._write_metadata()
         self._last_flush = time.monotonic()
         return self
 
     def close(self) -> None:
-        """Finish the MCAP file (summary, footer) and write the final ``metadata.yaml``."""
+        """Finish the MCAP file (summary, footer), fsync it and write the final ``metadata.yaml``."""
         if self._writer is None:
             return
         writer, self._writer = self._writer, None
-        writer.add_metadata("rosbag2", {"serialized_metadata": yaml.safe_dump(self._metadata()["rosbag2_bagfile_information"])})
-        writer.finish()
-        self._stream.flush()
-        os.fsync(self._stream.fileno())
-        self._stream.close()
-        self._write_metadata()
+        fd, self._fd = self._fd, None
+        try:
+            if self._failed:
+                return  # a commit failed (disk full): the file holds the last good commit; don't write over it
+            serialized = yaml.safe_dump(self._metadata()["rosbag2_bagfile_information"])
+            writer.add_metadata("rosbag2", {"serialized_metadata": serialized})
+            writer.finish()
+            self._commit(final=True, fd=fd)
+            try:
+                if fd is not None:
+                    os.fsync(fd)
+            except OSError as err:
+                self._raise_write_error(err)
+            self._write_metadata()
+        finally:
+            if fd is not None:
+                os.close(fd)
 
     def __enter__(self) -> BagWriter:
         return self.open()
@@ -269,24 +366,44 @@ class BagWriter:
     # -- topics and messages
     def add_topic(self, name: str, msgtype: str, qos: Sequence[Qos] | QosKind = QosKind.RELIABLE) -> None:
         """Register ``name`` (resolved, e.g. ``/downhole/tension``) with ``msgtype``; again is a no-op."""
+        store = typestore()
+        msgdef, _ = store.generate_msgdef(msgtype, ros_version=2)
+        profiles = qos_profiles(qos) if isinstance(qos, QosKind) else list(qos)
+        self.add_channel(name, msgtype, schema_encoding="ros2msg", schema=msgdef.encode(),
+                         qos_profiles=[dict(q) for q in dump_qos_v9(profiles)], type_hash=store.hash_rihs01(msgtype))
+
+    def add_channel(
+        self,
+        name: str,
+        msgtype: str,
+        *,
+        schema_encoding: str,
+        schema: bytes | None,
+        qos_profiles: list[dict[str, Any]],
+        type_hash: str = "",
+        message_encoding: str = "cdr",
+    ) -> None:
+        """Register a topic with its schema as given (e.g. copied from another bag; None: schemaless);
+        again with the same type is a no-op."""
         writer = self._require_open()
         if name in self._topics:
             if self._topics[name].msgtype != msgtype:
                 msg = f"topic {name} is already in {self.path} as {self._topics[name].msgtype}, not {msgtype}"
                 raise BagError(msg)
             return
-        store = typestore()
-        if msgtype not in self._schemas:
-            msgdef, _ = store.generate_msgdef(msgtype, ros_version=2)
-            self._schemas[msgtype] = writer.register_schema(msgtype, "ros2msg", msgdef.encode())
-        profiles = qos_profiles(qos) if isinstance(qos, QosKind) else list(qos)
+        schema_id = 0
+        if schema is not None:
+            key = (msgtype, schema_encoding, bytes(schema))
+            if key not in self._schemas:
+                self._schemas[key] = writer.register_schema(msgtype, schema_encoding, bytes(schema))
+            schema_id = self._schemas[key]
         channel_id = writer.register_channel(
             name,
-            "cdr",
-            self._schemas[msgtype],
-            {"offered_qos_profiles": yaml.safe_dump(dump_qos_v9(profiles), sort_keys=False).strip()},
+            message_encoding,
+            schema_id,
+            {"offered_qos_profiles": yaml.safe_dump(qos_profiles, sort_keys=False).strip()},
         )
-        self._topics[name] = _Topic(name, msgtype, channel_id, profiles, store.hash_rihs01(msgtype))
+        self._topics[name] = _Topic(name, msgtype, channel_id, qos_profiles, type_hash, message_encoding)
 
     def add_topics(self, specs: Iterable[TopicSpec]) -> None:
         for spec in specs:
@@ -300,7 +417,7 @@ class BagWriter:
             raise BagError(msg_text)
         self.write_raw(topic, timestamp_ns, bytes(typestore().serialize_cdr(msg, entry.msgtype)))
 
-    def write_raw(self, topic: str, timestamp_ns: int, data: bytes) -> None:
+    def write_raw(self, topic: str, timestamp_ns: int, data: bytes, *, publish_time_ns: int | None = None) -> None:
         """Write an already CDR-serialized message (e.g. from an rclpy raw subscription)."""
         writer = self._require_open()
         entry = self._topics.get(topic)
@@ -308,20 +425,31 @@ class BagWriter:
             msg = f"topic {topic} was not added to {self.path}"
             raise BagError(msg)
         stamp = int(timestamp_ns)
-        if stamp < 0:
-            msg = f"negative time stamp {stamp} ns on {topic} in {self.path}"
+        if not 0 <= stamp < 2**64:
+            msg = f"time stamp {stamp} ns on {topic} in {self.path} is outside 0 … 2^64 ns"
             raise BagError(msg)
-        writer.add_message(entry.channel_id, log_time=stamp, data=data, publish_time=stamp, sequence=entry.count)
+        published = stamp if publish_time_ns is None else int(publish_time_ns)
+        writer.add_message(entry.channel_id, log_time=stamp, data=data, publish_time=published,
+                           sequence=entry.count % 2**32)
         entry.count += 1
         self._start_ns = stamp if self._start_ns is None else min(self._start_ns, stamp)
         self._end_ns = stamp if self._end_ns is None else max(self._end_ns, stamp)
-        if time.monotonic() - self._last_flush >= self.flush_interval:
+        if self._stream.buffer:  # the mcap writer closed a chunk at chunk_size: commit it now
+            self._commit()
+            self._write_metadata()
+            self._last_flush = time.monotonic()
+        elif time.monotonic() - self._last_flush >= self.flush_interval:
             self.flush()
 
+    def add_attachment(self, name: str, media_type: str, data: bytes, *, log_time_ns: int, create_time_ns: int) -> None:
+        """An MCAP attachment (committed with the next chunk)."""
+        self._require_open().add_attachment(create_time_ns, log_time_ns, name, media_type, data)
+
     def flush(self) -> None:
-        """Close the open chunk, flush the file to the OS and refresh ``metadata.yaml``."""
+        """Close the open chunk, commit it with a valid end of file and refresh ``metadata.yaml``."""
         writer = self._require_open()
         writer.flush()
+        self._commit()
         self._write_metadata()
         self._last_flush = time.monotonic()
 
@@ -330,7 +458,33 @@ class BagWriter:
         if self._writer is None:
             msg = f"bag {self.path} is not open for writing"
             raise BagError(msg)
+        if self._failed:
+            msg = f"bag {self.path} stopped recording after a failed write"
+            raise BagError(msg)
         return self._writer
+
+    def _raise_write_error(self, err: OSError) -> None:
+        self._failed = True
+        msg = f"cannot write bag {self.mcap_path}: {err.strerror or err}"
+        raise BagError(msg) from err
+
+    def _commit(self, *, final: bool = False, fd: int | None = None) -> None:
+        """Write the pending bytes at the end of the data, then a valid end of file (see the class docstring)."""
+        fd = self._fd if fd is None else fd
+        stream = self._stream
+        data = bytes(stream.buffer)
+        if not data and not final and self.commits:
+            return
+        try:
+            assert fd is not None
+            _pwrite_all(fd, data if final else data + _OPEN_TAIL, stream.committed)
+            if final:
+                os.ftruncate(fd, stream.committed + len(data))
+        except OSError as err:
+            self._raise_write_error(err)
+        stream.committed += len(data)
+        stream.buffer.clear()
+        self.commits += 1
 
     def _metadata(self) -> dict[str, Any]:
         start = self._start_ns or 0
@@ -348,8 +502,8 @@ class BagWriter:
                         "topic_metadata": {
                             "name": t.name,
                             "type": t.msgtype,
-                            "serialization_format": "cdr",
-                            "offered_qos_profiles": dump_qos_v9(t.qos),
+                            "serialization_format": t.encoding,
+                            "offered_qos_profiles": t.qos,
                             "type_description_hash": t.type_hash,
                         },
                         "message_count": t.count,
@@ -375,15 +529,22 @@ class BagWriter:
     def _write_metadata(self) -> None:
         target = self.path / "metadata.yaml"
         tmp = target.with_suffix(".yaml.tmp")
-        tmp.write_text(yaml.safe_dump(self._metadata(), sort_keys=False), encoding="utf-8")
-        tmp.replace(target)
+        try:
+            tmp.write_text(yaml.safe_dump(self._metadata(), sort_keys=False), encoding="utf-8")
+            tmp.replace(target)
+        except OSError as err:
+            msg = f"cannot write {target}: {err.strerror or err}"
+            raise BagError(msg) from err
 
 
 # --------------------------------------------------------------------------- reading
 
 
 class BagMessage(NamedTuple):
-    """One recorded message: resolved ``topic``, log time (ns), type, decoded ``value``, CDR ``data``."""
+    """One recorded message: resolved ``topic``, log time (ns), type, decoded ``value``, CDR ``data``.
+
+    ``value`` is None when the bag was read with ``decode=False`` (:func:`decode` decodes it then).
+    """
 
     topic: str
     timestamp_ns: int
@@ -408,11 +569,67 @@ class BagTruncatedWarning(UserWarning):
     """A bag ended early or is corrupt; the readable part was used."""
 
 
-def bag_files(path: str | os.PathLike[str]) -> list[Path]:
+#: The largest metadata.yaml read (a rosbag2 file lists topics and files: kilobytes).
+METADATA_LIMIT = 16 * 1024 * 1024
+
+
+def _metadata_error(meta: Path, text: str) -> BagError:
+    return BagError(f"{meta}: {text}; `athena bag repair {meta.parent}` rewrites it from the MCAP file")
+
+
+def _listed_files(root: Path) -> list[Path] | None:
+    """The MCAP files ``root/metadata.yaml`` lists (None without a metadata file); BagError if it is unusable.
+
+    Checks what athena relies on: a mapping ``rosbag2_bagfile_information``
+    with ``storage_identifier`` ``mcap`` and ``relative_file_paths`` a list
+    of file names inside the bag directory.
+    """
+    meta = root / "metadata.yaml"
+    if not os.path.lexists(meta):
+        return None
+    if not meta.is_file():
+        raise _metadata_error(meta, "is not a regular file")
+    if meta.stat().st_size > METADATA_LIMIT:
+        raise _metadata_error(meta, f"is larger than {METADATA_LIMIT // 2**20} MiB: not rosbag2 metadata")
+    try:
+        document = yaml.safe_load(meta.read_text(encoding="utf-8-sig"))
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        where = f" at line {mark.line + 1}" if mark is not None else ""
+        problem = getattr(err, "problem", None) or type(err).__name__
+        raise _metadata_error(meta, f"is not valid YAML{where} ({problem})") from err
+    except (OSError, UnicodeDecodeError, RecursionError) as err:
+        raise _metadata_error(meta, f"cannot be read ({err})") from err
+    info = document.get("rosbag2_bagfile_information") if isinstance(document, dict) else None
+    if not isinstance(info, dict):
+        raise _metadata_error(meta, "has no mapping rosbag2_bagfile_information")
+    storage = info.get("storage_identifier", "")
+    if not isinstance(storage, str):
+        raise _metadata_error(meta, f"storage_identifier must be text, not {type(storage).__name__}")
+    if storage != "mcap":
+        msg = f"{root} uses storage {storage!r}; athena reads only 'mcap' bags"
+        raise BagError(msg)
+    names = info.get("relative_file_paths")
+    if names is None:
+        names = []
+    if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+        raise _metadata_error(meta, f"relative_file_paths must be a list of file names, not {names!r:.60}")
+    files = []
+    for name in names:
+        rel = Path(name)
+        if not name or rel.is_absolute() or ".." in rel.parts:
+            raise _metadata_error(meta, f"relative_file_paths entry {name!r} is not a file name inside the bag")
+        files.append(root / rel)
+    return files
+
+
+def bag_files(path: str | os.PathLike[str], *, strict: bool = True) -> list[Path]:
     """The MCAP files of a bag: a ``.mcap`` file itself, or a rosbag2 directory's files.
 
     A directory's ``metadata.yaml`` names its files; without one (a recorder
     killed before writing it) every ``*.mcap`` in it is used, in name order.
+    A metadata file that is not usable is a :class:`BagError` naming the key;
+    with ``strict=False`` (repair) it is ignored and the ``*.mcap`` files are used.
     """
     root = Path(path)
     if root.is_file():
@@ -421,24 +638,15 @@ def bag_files(path: str | os.PathLike[str]) -> list[Path]:
             raise BagError(msg)
         return [root]
     if not root.is_dir():
-        msg = f"bag {root} does not exist"
+        msg = f"bag {root} does not exist" if not os.path.lexists(root) else f"bag {root} is not a file or directory"
         raise BagError(msg)
-    meta = root / "metadata.yaml"
-    files: list[Path] = []
-    if meta.is_file():
-        try:
-            info = yaml.safe_load(meta.read_text(encoding="utf-8"))["rosbag2_bagfile_information"]
-            storage = info.get("storage_identifier", "")
-            names = info.get("relative_file_paths") or []
-        except (yaml.YAMLError, KeyError, TypeError) as err:
-            msg = f"{meta} is not rosbag2 metadata: {err}"
-            raise BagError(msg) from err
-        if storage != "mcap":
-            msg = f"{root} uses storage {storage!r}; athena reads only 'mcap' bags"
-            raise BagError(msg)
-        files = [root / name for name in names]
-    if not files:
-        files = sorted(root.glob("*.mcap"))
+    try:
+        listed = _listed_files(root)
+    except BagError:
+        if strict:
+            raise
+        listed = None
+    files = listed or sorted(p for p in root.glob("*.mcap") if p.is_file())
     missing = [f for f in files if not f.is_file()]
     if missing or not files:
         msg = f"bag {root} has no MCAP file" + (f" ({missing[0].name} is missing)" if missing else "")
@@ -446,16 +654,12 @@ def bag_files(path: str | os.PathLike[str]) -> list[Path]:
     return files
 
 
-class _Decoder(Protocol):
-    def __call__(self, data: bytes, msgtype: str) -> Any: ...
-
-
-def _register_schema(schema: Schema) -> None:
+def register_schema(schema: Schema) -> None:
     """Add the types of an unknown ``ros2msg`` schema (concatenated definitions) to the typestore."""
     store = typestore()
     if schema.name in store.types or schema.encoding != "ros2msg":
         return
-    text = schema.data.decode()
+    text = bytes(schema.data).decode()
     parts = text.split(_ROS2_MSG_SEPARATOR)
     found = dict(get_types_from_msg(parts[0], schema.name))
     for part in parts[1:]:
@@ -467,51 +671,126 @@ def _register_schema(schema: Schema) -> None:
     store.register({k: v for k, v in found.items() if k not in store.types})
 
 
+def _deserialize(data: bytes, msgtype: str, topic: str, stamp_ns: int, where: str) -> Any:
+    """CDR ``data`` of ``msgtype`` decoded; BagError naming the topic and time if it cannot be.
+
+    Catches every exception: the bytes come from a file, and the typestore's
+    decoder fails on bad bytes with whatever Python raises first
+    (``struct.error``, ``IndexError``, ``UnicodeDecodeError``…).
+    """
+    store = typestore()
+    if msgtype not in store.types:
+        msg = f"{where}: topic {topic}: type {msgtype!r} is not known and its schema gave no definition"
+        raise BagError(msg)
+    try:
+        return store.deserialize_cdr(data, msgtype)
+    except KeyError as err:  # a field of a type the schema did not define
+        msg = (f"{where}: topic {topic}: the message schema of {msgtype} refers to a type it does not define "
+               f"({err}); its messages cannot be decoded")
+        raise BagError(msg) from err
+    except Exception as err:
+        why = " ".join(str(err).split())
+        msg = (f"{where}: topic {topic} at t = {stamp_ns / NS:.9f} s: the {msgtype} message cannot be decoded "
+               f"({type(err).__name__}: {why})")
+        raise BagError(msg) from err
+
+
+def decode(message: BagMessage) -> Any:
+    """The decoded value of ``message`` (read with ``decode=False``); BagError naming topic and time."""
+    if message.value is not None:
+        return message.value
+    return _deserialize(message.data, message.msgtype, message.topic, message.timestamp_ns, "bag message")
+
+
+class McapScan:
+    """The readable records of one MCAP file in file order, stopping cleanly at the first damage.
+
+    Iterate :meth:`records` (chunks are opened, their CRCs checked, and their
+    records yielded; a chunk that fails is yielded not at all).  Afterwards
+    :attr:`problem` says why the read stopped early, if it did (truncation,
+    corruption, no footer), and :attr:`finished` whether the file ended
+    with its Data End / Footer.  A file that is not MCAP at all raises
+    :class:`BagError`.
+    """
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.problem: str | None = None
+        self.finished = False
+        self.last_ns: int | None = None
+        self.good_offset = 0
+
+    def records(self) -> Iterator[Any]:
+        path = self.path
+        size = path.stat().st_size
+        with path.open("rb") as stream:
+            magic = stream.read(len(MCAP0_MAGIC))
+            if not magic:
+                self.problem = f"{path}: is empty (0 bytes): the recorder stopped before writing anything"
+                return
+            if magic != MCAP0_MAGIC[: len(magic)]:
+                msg = f"{path} is not an MCAP file (it starts with {magic!r}, not the MCAP magic)"
+                raise BagError(msg)
+            stream.seek(0)
+            reader = StreamReader(stream, emit_chunks=True, record_size_limit=max(size, 1))
+            try:
+                for record in reader.records:
+                    parts = breakup_chunk(record, validate_crc=True) if isinstance(record, Chunk) else [record]
+                    for rec in parts:
+                        if isinstance(rec, Message):
+                            self.last_ns = rec.log_time if self.last_ns is None else max(self.last_ns, rec.log_time)
+                        elif isinstance(rec, (DataEnd, Footer)):
+                            self.finished = True
+                        yield rec
+                    self.good_offset = stream.tell()
+            except (McapError, ValueError, EOFError, OSError, struct.error, zstandard.ZstdError) as err:
+                where = f"{path}: unreadable from byte {self.good_offset} of {size}"
+                last = f"last good message at t = {self.last_ns / NS:.6f} s" if self.last_ns is not None else "no message"
+                self.problem = f"{where} ({type(err).__name__}: {err}); {last}; the part before it is usable"
+                return
+        if not self.finished:
+            self.problem = f"{path}: ends at byte {size} without the MCAP footer (recorder stopped early)"
+
+
 def _scan_file(
     path: Path, wanted: set[str] | None, decode: bool, out: list[BagMessage]
 ) -> str | None:
     """Append the readable messages of one MCAP file to ``out``; return the problem, if any."""
     schemas: dict[int, Schema] = {}
     channels: dict[int, Channel] = {}
-    store = typestore()
-    size = path.stat().st_size
-    good_offset = 0
-    last_ns: int | None = None
-    finished = False
-    with path.open("rb") as stream:
-        reader = StreamReader(stream, emit_chunks=True, record_size_limit=max(size, 1))
-        try:
-            for record in reader.records:
-                records = breakup_chunk(record, validate_crc=True) if isinstance(record, Chunk) else [record]
-                for rec in records:
-                    if isinstance(rec, Schema):
-                        schemas[rec.id] = rec
-                    elif isinstance(rec, Channel):
-                        channels[rec.id] = rec
-                    elif isinstance(rec, Message):
-                        channel = channels.get(rec.channel_id)
-                        if channel is None:
-                            continue
-                        if wanted is not None and channel.topic not in wanted:
-                            continue
-                        schema = schemas.get(channel.schema_id)
-                        msgtype = schema.name if schema else ""
-                        value: Any = None
-                        if decode and schema is not None:
-                            _register_schema(schema)
-                            value = store.deserialize_cdr(rec.data, msgtype)
-                        out.append(BagMessage(channel.topic, rec.log_time, msgtype, value, bytes(rec.data)))
-                        last_ns = rec.log_time if last_ns is None else max(last_ns, rec.log_time)
-                    elif isinstance(rec, (DataEnd, Footer)):
-                        finished = True
-                good_offset = stream.tell()
-        except (McapError, ValueError, EOFError, OSError, struct.error, zstandard.ZstdError) as err:
-            where = f"{path}: unreadable from byte {good_offset} of {size}"
-            last = f"last good message at t = {last_ns / NS:.6f} s" if last_ns is not None else "no message"
-            return f"{where} ({type(err).__name__}: {err}); {last}; the part before it is usable"
-    if not finished:
-        return f"{path}: ends at byte {size} without the MCAP footer (recorder stopped early)"
-    return None
+    registered: set[int] = set()
+    scan = McapScan(path)
+    for rec in scan.records():
+        if isinstance(rec, Schema):
+            schemas[rec.id] = rec
+        elif isinstance(rec, Channel):
+            channels[rec.id] = rec
+        elif isinstance(rec, Message):
+            channel = channels.get(rec.channel_id)
+            if channel is None:
+                continue
+            if wanted is not None and channel.topic not in wanted:
+                continue
+            schema = schemas.get(channel.schema_id)
+            msgtype = schema.name if schema else ""
+            value: Any = None
+            if decode:
+                if schema is None or channel.message_encoding != "cdr":
+                    what = "no schema" if schema is None else f"message encoding {channel.message_encoding!r}"
+                    msg = f"{path}: topic {channel.topic} has {what}; athena decodes only ros2msg/cdr topics"
+                    raise BagError(msg)
+                if schema.id not in registered:
+                    try:
+                        register_schema(schema)
+                    except Exception as err:
+                        why = " ".join(str(err).split())
+                        msg = (f"{path}: topic {channel.topic}: the message schema of {schema.name!r} "
+                               f"({schema.encoding}) cannot be parsed ({type(err).__name__}: {why})")
+                        raise BagError(msg) from err
+                    registered.add(schema.id)
+                value = _deserialize(bytes(rec.data), msgtype, channel.topic, rec.log_time, str(path))
+            out.append(BagMessage(channel.topic, rec.log_time, msgtype, value, bytes(rec.data)))
+    return scan.problem
 
 
 def scan_bag(
@@ -520,8 +799,9 @@ def scan_bag(
     """Read every readable message of a bag (optionally only ``topics``), sorted by log time.
 
     Never raises for a damaged file: the problem is returned in
-    :attr:`BagScan.problem`.  Missing files and wrong formats raise
-    :class:`BagError`.
+    :attr:`BagScan.problem`.  Missing files, wrong formats (not MCAP,
+    unusable ``metadata.yaml``) and, with ``decode``, schemas or messages that
+    cannot be decoded raise :class:`BagError` naming the file and topic.
     """
     wanted = set(topics) if topics is not None else None
     messages: list[BagMessage] = []

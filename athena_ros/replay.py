@@ -7,6 +7,25 @@ exactly what the live node does with ``use_sim_time`` while ``athena play``
 plays the same bag (:mod:`athena_ros.ros.twin`).  Model time 0 is the bag's
 first message.  The run is deterministic and as fast as the engine goes.
 
+Gaps.  A bag may have hours (or years, with a broken clock) of nothing
+between two messages.  Stepping through them would take hours and show
+nothing: the inputs are stale there, so the surface is held.  Where more than
+``max_gap`` (default :data:`DEFAULT_MAX_GAP`, ``--max-gap``) of bag time
+passes without a message, the first ``max_gap`` seconds are stepped as usual
+(the stale-input rules hold the surface and the string settles), and the
+rest is skipped with the model state held (the twin core's skip, counted in
+``skipped_ns``); the replay then goes on at the next message.  Each such gap
+is listed in ``summary.json`` (``gaps``) and raised as a ``BAG GAP`` alarm
+(the core's ``OVERRUN`` alarm, renamed: in a replay the only skips are gaps).
+No output samples exist inside the skipped part.  The live node fed by
+``athena play`` steps through a gap in full, so after a gap longer than
+``max_gap`` the two may differ.
+
+Decoding.  The bag is read without decoding; only the messages of the
+input topics are decoded (so a topic with a schema athena cannot parse does
+not stop a replay that does not need it).  An input message that cannot be
+decoded is a :class:`~athena_ros.errors.BagError` naming the topic and time.
+
 It writes into ``OUT``:
 
 * ``replay/`` — a rosbag2 MCAP bag with the bag's inputs and the predicted
@@ -36,12 +55,35 @@ from typing import Any
 import numpy as np
 
 from athena_ros import bag as bags
-from athena_ros.errors import BagError
+from athena_ros.errors import BagError, InputError
 from athena_ros.model.config import Scenario
+from athena_ros.outdir import writing
+from athena_ros.plottext import literal_text, plot_text
 from athena_ros.ros import topics
 from athena_ros.ros.twin import NS, AlarmEvent, InputKind, Sample, TwinCore, TwinSettings
 
 _KIND_BY_TOPIC = {kind.topic: kind for kind in InputKind}
+
+#: Bag time (s) without any message that a replay steps through before it holds the model (module docstring).
+DEFAULT_MAX_GAP = 10.0
+
+
+@dataclass(frozen=True)
+class Gap:
+    """A stretch of bag time without messages, s since the bag's first message."""
+
+    start_s: float
+    end_s: float
+    stepped_s: float
+    held_s: float
+
+    def as_dict(self) -> dict[str, float]:
+        return {"start_s": self.start_s, "end_s": self.end_s, "stepped_s": self.stepped_s, "held_s": self.held_s}
+
+    def line(self, max_gap: float) -> str:
+        return (f"no message for {self.end_s - self.start_s:.3f} s of bag time (t = {self.start_s:.3f} s to "
+                f"{self.end_s:.3f} s): stepped {self.stepped_s:.3f} s with the inputs held, then held the model for "
+                f"{self.held_s:.3f} s (max_gap {max_gap:g} s)")
 
 
 @dataclass(frozen=True)
@@ -89,6 +131,7 @@ class ReplayResult:
     divergences: int
     node_md: np.ndarray
     files: dict[str, Path] = field(default_factory=dict)
+    gaps: list[Gap] = field(default_factory=list)
 
     @property
     def time(self) -> np.ndarray:
@@ -131,26 +174,31 @@ def replay_bag(
     *,
     allow_truncated: bool = True,
     output_bag: str | os.PathLike[str] | None = None,
+    max_gap: float = DEFAULT_MAX_GAP,
 ) -> ReplayResult:
     """Run the twin core over a bag's inputs in bag time (see the module docstring).
 
     A damaged bag: with ``allow_truncated`` the readable part is replayed and
     :attr:`ReplayResult.problem` says what was wrong; without, :class:`BagError`.
+    ``max_gap`` (s of bag time) bounds how much of an empty stretch is stepped.
     """
+    if not (math.isfinite(max_gap) and max_gap >= 0.0):
+        msg = f"max_gap must be a finite number of seconds, at least 0 (got {max_gap!r})"
+        raise InputError(msg)
     path = Path(bag_path)
-    scan = bags.scan_bag(path)
+    scan = bags.scan_bag(path, decode=False)
     if scan.problem and not allow_truncated:
         raise BagError(scan.problem)
     messages = scan.messages
     if not messages:
         msg = f"bag {path} has no readable messages" + (f" ({scan.problem})" if scan.problem else "")
         raise BagError(msg)
-    routed: list[tuple[bags.BagMessage, InputKind]] = []
+    routed: list[tuple[bags.BagMessage, InputKind, float]] = []
     for m in messages:
         spec = topics.match_topic(m.topic, topics.INPUTS)
         if spec is not None and m.msgtype == spec.msgtype:
-            routed.append((m, _KIND_BY_TOPIC[spec]))
-    if not any(kind.drives_model for _, kind in routed):
+            routed.append((m, _KIND_BY_TOPIC[spec], _input_value(bags.decode(m), m)))
+    if not any(kind.drives_model for _, kind, _ in routed):
         names = ", ".join(t.name for t in topics.MOTION_INPUTS)
         found = ", ".join(sorted({m.topic for m in messages}))
         msg = f"bag {path} has no motion input ({names}); its topics are: {found}"
@@ -161,9 +209,26 @@ def replay_bag(
     core.start(t0)
     samples: list[Sample] = []
     alarms: list[AlarmEvent] = []
+    gaps: list[Gap] = []
     used = {kind.value: 0 for kind in InputKind}
     rejected = {kind.value: 0 for kind in InputKind}
     meas: dict[str, list[tuple[float, float]]] = {InputKind.HOOKLOAD.value: [], InputKind.TORQUE.value: []}
+    gap_ns = round(max_gap * NS)
+    lag_ns = round(settings.max_lag * NS)
+
+    def advance(target_ns: int) -> None:
+        """Step to ``target_ns``; beyond ``max_gap`` of empty bag time, step ``max_gap`` and hold the rest."""
+        start = core.model_stamp_ns
+        if target_ns - start - gap_ns <= lag_ns:
+            core.advance_to(target_ns, skip=False)
+            return
+        core.advance_to(start + gap_ns, skip=False)
+        stepped = core.model_stamp_ns - start
+        _drain(core, samples, alarms, writer)
+        report = core.advance_to(target_ns, skip=True)
+        gaps.append(Gap((start - t0) / NS, (target_ns - t0) / NS, stepped / NS, report.skipped_ns / NS))
+        _drain(core, samples, alarms, writer, gap_line=gaps[-1].line(max_gap))
+
     writer = None
     if output_bag is not None:
         writer = bags.BagWriter(output_bag, flush_interval=math.inf, custom_data={"source": f"athena replay {path}"})
@@ -173,9 +238,8 @@ def replay_bag(
         writer.write(topics.STRING_MD.bag_name, t0, bags.float64_array(core.node_md))
     wall = time.perf_counter()
     try:
-        for m, kind in routed:
-            core.advance_to(m.timestamp_ns, skip=False)
-            value = float(m.value.data)
+        for m, kind, value in routed:
+            advance(m.timestamp_ns)
             rejection = core.receive(kind, value, m.timestamp_ns)
             if rejection is None:
                 used[kind.value] += 1
@@ -186,7 +250,7 @@ def replay_bag(
             if writer is not None:
                 writer.write_raw(kind.topic.bag_name, m.timestamp_ns, m.data)
             _drain(core, samples, alarms, writer)
-        core.advance_to(end, skip=False)
+        advance(end)
         _drain(core, samples, alarms, writer)
     finally:
         if writer is not None:
@@ -221,12 +285,31 @@ def replay_bag(
         problem=scan.problem,
         divergences=core.divergences,
         node_md=core.node_md,
+        gaps=gaps,
     )
 
 
-def _drain(core: TwinCore, samples: list[Sample], alarms: list[AlarmEvent], writer: bags.BagWriter | None) -> None:
+def _input_value(value: Any, message: bags.BagMessage) -> float:
+    """The ``data`` of a decoded std_msgs/Float64 input, as a float (BagError if it has none)."""
+    try:
+        return float(value.data)
+    except (AttributeError, TypeError, ValueError) as err:
+        msg = f"{message.topic} at t = {message.time:.9f} s: not a number in its data field ({err})"
+        raise BagError(msg) from err
+
+
+#: The twin core's alarm for skipped model time; in a replay the only skips are bag gaps.
+_SKIP_ALARM = "OVERRUN"
+_GAP_ALARM = "BAG GAP"
+
+
+def _drain(core: TwinCore, samples: list[Sample], alarms: list[AlarmEvent], writer: bags.BagWriter | None,
+           *, gap_line: str | None = None) -> None:
     new = core.pop_samples()
-    events = core.pop_alarms()
+    events = [
+        a._replace(code=_GAP_ALARM, text=gap_line if a.raised and gap_line else a.text) if a.code == _SKIP_ALARM else a
+        for a in core.pop_alarms()
+    ]
     samples.extend(new)
     alarms.extend(events)
     if writer is None:
@@ -258,7 +341,7 @@ def write_outputs(result: ReplayResult, out: Path, *, scenario_name: str, plot: 
     files: dict[str, Path] = {}
     t = result.time
     pred = out / "predictions.csv"
-    with pred.open("w", newline="", encoding="utf-8") as fh:
+    with writing(pred), pred.open("w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
         w.writerow(["time_s", "downhole_tension_N", "downhole_torque_Nm", "hookload_N", "surface_torque_Nm",
                     "jar_state", "jar_force_N", "iterations", "converged"])
@@ -277,16 +360,18 @@ def write_outputs(result: ReplayResult, out: Path, *, scenario_name: str, plot: 
         if compared is None:
             continue
         path = out / f"{stem}_comparison.csv"
-        with path.open("w", newline="", encoding="utf-8") as fh:
+        with writing(path), path.open("w", newline="", encoding="utf-8") as fh:
             w = csv.writer(fh)
             w.writerow(["time_s", f"measured_{unit}", f"predicted_{unit}", f"error_{unit}"])
             for row in compared[1]:
                 w.writerow([f"{row[0]:.6f}"] + [f"{v:.6g}" for v in row[1:]])
         files[f"{stem}_comparison"] = path
     if plot:
-        files["plot"] = plot_replay(result, out / "replay.png", title=scenario_name)
+        with writing(out / "replay.png"):
+            files["plot"] = plot_replay(result, out / "replay.png", title=scenario_name)
     summary = out / "summary.json"
-    summary.write_text(json.dumps(summary_dict(result, scenario_name), indent=2) + "\n", encoding="utf-8")
+    with writing(summary):
+        summary.write_text(json.dumps(summary_dict(result, scenario_name), indent=2) + "\n", encoding="utf-8")
     files["summary"] = summary
     result.files.update(files)
     return files
@@ -308,12 +393,20 @@ def summary_dict(result: ReplayResult, scenario_name: str) -> dict[str, Any]:
         "comparisons": [c.as_dict() for c in result.comparisons],
         "alarms": [{"time_s": (a.stamp_ns - result.t0_ns) / NS, "line": a.line} for a in result.alarms],
         "divergences": result.divergences,
+        "gaps": [g.as_dict() for g in result.gaps],
         "bag_problem": result.problem,
     }
 
 
 def plot_replay(result: ReplayResult, path: Path, *, title: str) -> Path:
-    """Hook load and surface torque (predicted, measured), downhole tension and torque vs time."""
+    """Hook load and surface torque (predicted, measured), downhole tension and torque vs time.
+
+    The title is plain text whatever the scenario's name holds (no matplotlib math)."""
+    with literal_text():
+        return _plot_replay(result, path, title=plot_text(title))
+
+
+def _plot_replay(result: ReplayResult, path: Path, *, title: str) -> Path:
     import matplotlib
 
     matplotlib.use("Agg")

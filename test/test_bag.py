@@ -123,7 +123,10 @@ def test_writer_refuses_existing_directory_and_unknown_topic(tmp_path: Path) -> 
 
 
 def test_killed_writer_leaves_everything_up_to_the_last_flush_readable(tmp_path: Path) -> None:
-    """A recorder SIGKILLed after 3 flushes: 30 messages flushed, 7 more lost with the process."""
+    """A recorder SIGKILLed after 3 flushes: 30 messages flushed, 7 more lost with the process.
+
+    The file ends validly after every flush (bag.py, BagWriter's flush policy), so our reader,
+    rosbags and mcap's reader all read exactly the 30 flushed messages, with no error."""
     path = tmp_path / "crashed"
     script = textwrap.dedent(
         f"""
@@ -140,16 +143,18 @@ def test_killed_writer_leaves_everything_up_to_the_last_flush_readable(tmp_path:
     )
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, timeout=60)
     assert proc.returncode == -9
-    with pytest.raises(BagError) as info:
-        bags.read_bag(path)
-    assert "crashed_0.mcap" in str(info.value)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        messages = bags.read_bag(path, allow_truncated=True)
-    assert any(issubclass(w.category, bags.BagTruncatedWarning) for w in caught)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        messages = bags.read_bag(path)
     assert [int(m.value.data) for m in messages] == list(range(30))
     meta = yaml.safe_load((path / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
     assert meta["message_count"] == 30
+    store = bags.typestore()
+    with Reader(path) as reader:
+        assert reader.message_count == 30
+        assert [int(store.deserialize_cdr(raw, c.msgtype).data) for c, _, raw in reader.messages()] == list(range(30))
+    decoded = _mcap_messages(path / "crashed_0.mcap")
+    assert [int(d.data) for _, _, _, d in decoded] == list(range(30))
 
 
 @pytest.mark.parametrize("fraction", [0.2, 0.5, 0.8, 0.95, 0.999])

@@ -1,4 +1,4 @@
-"""The ROS verbs of ``athena``: ``twin``, ``play``, ``replay``, ``demo``.
+"""The ROS verbs of ``athena``: ``twin``, ``play``, ``replay``, ``bag repair``, ``demo``.
 
 :func:`add_subcommands` registers them on the ``athena`` parser
 (:mod:`athena_ros.cli`); imports are lazy so ``athena simulate`` never loads
@@ -14,7 +14,11 @@ import warnings
 from pathlib import Path
 from typing import Any
 
+from athena_ros.cliutil import bounded_float
+
 DEFAULT_PARAMS = Path("config/twin.yaml")
+#: Same as athena_ros.replay.DEFAULT_MAX_GAP (kept here so that --help does not import the engine).
+DEFAULT_MAX_GAP = 10.0
 
 
 def _twin(args: argparse.Namespace) -> int:
@@ -31,6 +35,7 @@ def _play(args: argparse.Namespace) -> int:
 
 def _replay(args: argparse.Namespace) -> int:
     from athena_ros.errors import BagError, InputError
+    from athena_ros.outdir import output_folder
     from athena_ros.replay import replay_bag, write_outputs
     from athena_ros.ros import params
     from athena_ros.scenario import load_scenario
@@ -50,14 +55,16 @@ def _replay(args: argparse.Namespace) -> int:
     scenario = load_scenario(params.resolve_scenario_path(str(scenario_path)), live=True)
     settings = params.settings_from(values, scenario)
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    with output_folder(out, command="athena replay") as staging:  # checked now; in place when complete
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            result = replay_bag(args.bag, scenario, settings, allow_truncated=True, output_bag=staging / "replay",
+                                max_gap=args.max_gap)
+        staged = write_outputs(result, staging, scenario_name=scenario.name, plot=not args.no_plots)
+    files = {key: out / path.relative_to(staging) for key, path in staged.items()}
+    result.files.clear()
+    result.files.update(files)
     target = out / "replay"
-    if target.exists():
-        raise InputError(f"{target} exists already; choose a new --out or remove it")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        result = replay_bag(args.bag, scenario, settings, allow_truncated=True, output_bag=target)
-    files = write_outputs(result, out, scenario_name=scenario.name, plot=not args.no_plots)
     span = (result.end_ns - result.t0_ns) / 1e9
     print(f"athena replay: {args.bag}: {span:.3f} s of bag time, {result.steps} steps, {len(result.samples)} samples "
           f"in {result.wall_seconds:.2f} s; wrote {target}, " + ", ".join(str(p) for p in files.values()))
@@ -77,6 +84,15 @@ def _replay(args: argparse.Namespace) -> int:
             print(f"athena replay: error: {error}", file=sys.stderr)
             return error.exit_code
     return 1 if result.divergences else 0
+
+
+def _bag_repair(args: argparse.Namespace) -> int:
+    from athena_ros.bag_repair import repair_bag
+
+    report = repair_bag(args.bag, args.out)
+    for line in report.lines():
+        print(f"athena bag repair: {line}")
+    return 0
 
 
 def _demo(args: argparse.Namespace) -> int:
@@ -103,7 +119,8 @@ def add_subcommands(subparsers: Any) -> None:
     )
     replay.add_argument("bag", help="rosbag2 MCAP directory (or .mcap file)")
     replay.add_argument("--scenario", help="scenario YAML (well, string, friction, solver); default: the params file's")
-    replay.add_argument("--out", required=True, help="output directory (created)")
+    replay.add_argument("--out", required=True,
+                        help="output folder: created, or replaced whole once complete (athena_ros/outdir.py)")
     replay.add_argument("--params-file", help=f"node parameters YAML (default: {DEFAULT_PARAMS} if present)")
     replay.add_argument("--dt", type=float, help="model step, s (0 = the scenario's)")
     replay.add_argument("--publish-rate", dest="publish_rate", type=float, help="output samples per model second")
@@ -113,7 +130,19 @@ def add_subcommands(subparsers: Any) -> None:
     replay.add_argument("--allow-truncated", action="store_true",
                         help="a truncated bag is a warning (exit 0), not an error (exit 2)")
     replay.add_argument("--no-plots", action="store_true", help="skip replay.png")
+    replay.add_argument("--max-gap", dest="max_gap", type=bounded_float("max gap", low=0.0, high=1e9, unit=" s"),
+                        default=DEFAULT_MAX_GAP,
+                        help=f"bag time without messages stepped before the model is held (default {DEFAULT_MAX_GAP:g} s)")
     replay.set_defaults(func=_replay)
+
+    bag = subparsers.add_parser("bag", help="bag tools: athena bag repair BAG [--out NEW]")
+    bag_verbs = bag.add_subparsers(dest="bag_command", required=True, metavar="VERB")
+    repair = bag_verbs.add_parser(
+        "repair", help="rewrite a damaged or unfinished bag as a valid MCAP bag with its summary and metadata.yaml"
+    )
+    repair.add_argument("bag", help="rosbag2 MCAP directory (or .mcap file)")
+    repair.add_argument("--out", help="new bag directory (default: repair in place, keeping the original as BAG.orig)")
+    repair.set_defaults(func=_bag_repair)
 
     demo = subparsers.add_parser("demo", help="the live twin on the bundled well and surface-motion bag (~1 min)")
     demo.add_argument("--out", default="runs/demo", help="where the recorded bag and plot go (default runs/demo)")

@@ -21,16 +21,22 @@ import importlib
 import sys
 import time
 import warnings
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from athena_ros import bag as bags
+from athena_ros.cliutil import OneLineParser, bounded_float
 from athena_ros.ros import topics
 from athena_ros.ros.topics import QosKind
 
 NS = bags.NS
+
+#: Checked arguments (a NaN, infinite, zero, negative or absurd value is refused in one line, exit 2).
+RATE = bounded_float("playback rate", low=1e-3, high=1e4, unit=" × real time")
+CLOCK_RATE = bounded_float("clock rate", low=0.1, high=1e4, unit=" Hz")
+DELAY = bounded_float("wall time", low=0.0, high=86_400.0, unit=" s")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -71,17 +77,26 @@ def select(messages: list[bags.BagMessage], options: PlayOptions) -> list[bags.B
     return out
 
 
-def timeline(messages: list[bags.BagMessage], options: PlayOptions) -> list[tuple[int, list[bags.BagMessage]]]:
-    """(bag time, messages at that time) in order, with clock-only times at ``clock_rate`` between."""
+def timeline(messages: list[bags.BagMessage], options: PlayOptions) -> Iterator[tuple[int, list[bags.BagMessage]]]:
+    """(bag time, messages at that time) in order, with clock-only times at ``clock_rate`` between.
+
+    Generated lazily, so an hour-long (or year-long) gap between messages costs no memory."""
     groups: dict[int, list[bags.BagMessage]] = {}
     for m in messages:
         groups.setdefault(m.timestamp_ns, []).append(m)
-    if options.clock and messages:
-        step = max(1, round(NS / options.clock_rate))
-        start, end = messages[0].timestamp_ns, messages[-1].timestamp_ns
-        for t in range(start, end, step):
-            groups.setdefault(t, [])
-    return sorted(groups.items())
+    times = sorted(groups)
+    if not (options.clock and times):
+        yield from ((t, groups[t]) for t in times)
+        return
+    step = max(1, round(NS / options.clock_rate))
+    tick = times[0]
+    for t in times:
+        while tick < t:
+            yield tick, []
+            tick += step
+        yield t, groups[t]
+        if tick == t:
+            tick += step
 
 
 def play(bag: str | Path, options: PlayOptions, *, domain_id: int | None = None, log: Any = print) -> int:
@@ -96,6 +111,8 @@ def play(bag: str | Path, options: PlayOptions, *, domain_id: int | None = None,
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", bags.BagTruncatedWarning)
         messages = bags.read_bag(bag, allow_truncated=True, decode=False)
+    if not messages and caught:
+        raise bags.BagError(f"nothing to play: {caught[0].message}")
     for w in caught:
         log(f"athena play: warning: {w.message}")
     chosen = select(messages, options)
@@ -135,7 +152,7 @@ def play(bag: str | Path, options: PlayOptions, *, domain_id: int | None = None,
                 clock_pub.publish(msg)
 
         events = timeline(chosen, options)
-        start_ns = events[0][0]
+        start_ns = chosen[0].timestamp_ns
         hold_until = time.monotonic() + options.start_delay
         while True:
             publish_clock(start_ns)
@@ -163,15 +180,16 @@ def play(bag: str | Path, options: PlayOptions, *, domain_id: int | None = None,
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("bag", help="rosbag2 MCAP directory (or .mcap file)")
-    parser.add_argument("--rate", type=float, default=1.0, help="playback speed, × real time (default 1)")
+    parser.add_argument("--rate", type=RATE, default=1.0, help="playback speed, × real time (default 1)")
     clock = parser.add_mutually_exclusive_group()
     clock.add_argument("--clock", dest="clock", action="store_true", default=True,
                        help="publish /clock with bag time (default)")
     clock.add_argument("--no-clock", dest="clock", action="store_false", help="do not publish /clock")
-    parser.add_argument("--clock-rate", type=float, default=100.0, help="/clock messages per second of bag time")
-    parser.add_argument("--start-delay", type=float, default=0.5,
+    parser.add_argument("--clock-rate", type=CLOCK_RATE, default=100.0,
+                        help="/clock messages per second of bag time (0.1 to 10000, default 100)")
+    parser.add_argument("--start-delay", type=DELAY, default=0.5,
                         help="wall seconds /clock is held at the first bag time before playing")
-    parser.add_argument("--wait", type=float, default=10.0, help="seconds to wait for subscribers")
+    parser.add_argument("--wait", type=DELAY, default=10.0, help="seconds to wait for subscribers")
     parser.add_argument("--topics", nargs="+", help="play only these topics")
     parser.add_argument("--inputs-only", action="store_true",
                         help="play only the twin's input topics (surface/...), e.g. from a recorded run")
@@ -181,9 +199,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     from athena_ros.errors import InputError
 
-    if args.rate <= 0 or args.clock_rate <= 0 or args.start_delay < 0 or args.wait < 0:
-        msg = "--rate and --clock-rate must be positive, --start-delay and --wait not negative"
-        raise InputError(msg)
+    for option, value, check in (("--rate", args.rate, RATE), ("--clock-rate", args.clock_rate, CLOCK_RATE),
+                                 ("--start-delay", args.start_delay, DELAY), ("--wait", args.wait, DELAY)):
+        try:
+            check(str(value))
+        except argparse.ArgumentTypeError as err:
+            raise InputError(f"{option} {err}") from None
     options = PlayOptions(rate=args.rate, clock=args.clock, clock_rate=args.clock_rate,
                           start_delay=args.start_delay, wait=args.wait,
                           topics=tuple(args.topics) if args.topics else None, inputs_only=args.inputs_only)
@@ -194,7 +215,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="athena play", description=__doc__.splitlines()[0])
+    parser = OneLineParser(prog="athena play", description=__doc__.splitlines()[0])
     add_arguments(parser)
     from athena_ros.errors import AthenaError
 
