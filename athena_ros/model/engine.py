@@ -36,9 +36,15 @@ displacements are relative to t = 0.
 
 ``initial: steady`` solves the FE equations at rest with every contact node
 sliding in the direction of the t = 0 surface motion (μ_d·N opposing it, N
-iterated with T): the same sliding equilibrium that
+iterated with T), with the viscous drag of that motion and the bit torque as
+the step applies it: the same sliding equilibrium that
 :func:`athena_ros.model.steady.solve_steady` integrates from the bit up, so the
-dynamic run starts without a transient (test_steady_vs_dynamic checks the two).
+dynamic run starts without a transient (test_steady_vs_dynamic checks the two,
+test_steady_rotation that the start holds to 1e-3 for 2 s).  The history rows
+are the uniform motion, so the first step sees the same velocities and no
+acceleration.  The torsional static solve regularises only what is singular
+(cable nodes, a torque-carrying piece hanging on cable); a fixed point that
+does not converge raises :class:`ConvergenceError`.
 
 Friction of a sliding node acts with magnitude μ_d·N against its direction of
 motion at the start of the step (or, right after a slip, against the hold
@@ -86,6 +92,8 @@ BoolArray = NDArray[np.bool_]
 HOLD_FACTOR = 1e6
 #: Below this bottom speed (rad/s) a bit torque is applied as a linear (viscous) law, to avoid chatter.
 BIT_TORQUE_REFERENCE_SPEED = 0.1
+#: Fixed-point iterations the initial equilibrium may take (T ↔ N) before it raises.
+EQUILIBRIUM_ITERATIONS = 200
 
 
 class TopDriveMode(enum.Enum):
@@ -145,17 +153,33 @@ class Snapshot:
     top_drive_mode: str
     buckling: NDArray[np.int64]  # (n+1,) 0 none, 1 sinusoidal, 2 helical
     probe_nodes: dict[str, int] = field(default_factory=dict)
+    #: (n+1,) tension and torque *at* each node's point (see :func:`point_values`); node 0 the surface
+    #: reactions, node n the bottom's applied load.  ``tension``/``torque`` are the element above.
+    tension_at_node: FloatArray | None = None
+    torque_at_node: FloatArray | None = None
+    bottom_held: bool = False  # a stuck / stuck_until bottom holds the bottom node axially
 
     def probe(self, name: str) -> ProbeValues:
+        """What probe ``name`` reports (README "What each probe reports").
+
+        Tension and torque at the probe's node point (surface: the hook load
+        and the top-drive torque; bottom: the bottom's applied load; a section
+        top: the force just below the top, the section's own); the kinematics,
+        normal force and stuck flag of the node (the bottom reads stuck while
+        a stuck bottom holds it).
+        """
         i = self.probe_nodes[name]
+        tension = self.tension if self.tension_at_node is None else self.tension_at_node
+        torque = self.torque if self.torque_at_node is None else self.torque_at_node
+        stuck = bool(self.stuck[i]) or (self.bottom_held and i == self.stuck.size - 1)
         return ProbeValues(
-            tension=float(self.tension[i]),
-            torque=float(self.torque[i]),
+            tension=float(tension[i]),
+            torque=float(torque[i]),
             displacement=float(self.displacement[i]),
             velocity=float(self.velocity[i]),
             rotary_speed=float(self.rotary_speed[i]),
             normal_force=float(self.normal_force[i]),
-            stuck=bool(self.stuck[i]),
+            stuck=stuck,
         )
 
 
@@ -188,6 +212,8 @@ class State:
     normal_force: FloatArray  # (n+1,) N
     hookload: float  # surface reaction, N (+ = the surface holds the string up)
     surface_torque: float  # torque the top drive applies at node 0, N·m
+    bottom_force: float = 0.0  # what the bottom condition pulls the bottom node downhole with, N
+    bottom_torque: float = 0.0  # what the bottom condition resists the bottom node's rotation with, N·m
     iterations: int = 0
     converged: bool = True
 
@@ -234,6 +260,9 @@ class Engine:
         self.hold_torsion = HOLD_FACTOR * float(self.k_torsion.max()) if self.k_torsion.max() > 0 else 1.0
         self.rotation = bool(mesh.rotation_active.any())
         self.inactive_rotation = (~mesh.rotation_active).astype(float)
+        #: Nodes the surface turns: joined to node 0 by an unbroken chain of torque-carrying elements.
+        self.driven_rotation = np.concatenate([[True], np.cumprod(self.k_torsion > 0.0).astype(bool)])
+        self.driven_rotation &= mesh.rotation_active
 
         damping = scenario.damping
         self.damping_axial = damping.viscous * mesh.node_length
@@ -266,6 +295,7 @@ class Engine:
             or scenario.bottom.condition is BottomCondition.STUCK_UNTIL
         )
         self.probe_nodes = self._probe_nodes()
+        self.below_share = _below_share(mesh)
         self.events: list[Event] = []
         self._weight_cache: dict[tuple[float, float, float], FloatArray] = {}
         self._state_view: State | None = None
@@ -337,28 +367,42 @@ class Engine:
         return nodes
 
     def _initial_state(self) -> State:
-        """Static equilibrium (``rest``) or steady motion (``steady``) at t = 0 (scenario.md "Initial state")."""
+        """Static equilibrium (``rest``) or steady motion (``steady``) at t = 0 (scenario.md "Initial state").
+
+        ``steady``: every node moves with the surface's axial velocity V and,
+        where the surface turns it, its rotary speed ω.  The history rows are
+        that uniform motion (``u_{−k} = u₀ − k·dt·V``, ``θ_{−k} = θ₀ − k·dt·ω``),
+        so every scheme reads v = V, ω and zero acceleration at t = 0; the
+        forces are the equilibrium of :meth:`_equilibrium` with the loads of
+        that motion (μ_d·N against the sliding direction, the viscous drag B·v,
+        the bit torque as the step applies it at ω).  The first step then
+        finds the same forces and the start holds.
+        """
         scenario = self.scenario
         n1 = self.mesh.n_nodes
         steady = scenario.initial is InitialState.STEADY
         velocity = profile_value(scenario.surface.velocity, 0.0) if steady else 0.0
         rotary = profile_value(scenario.surface.rotary_speed, 0.0) if steady else 0.0
         radius = self.mesh.node_radius
+        turning = rotary * self.driven_rotation  # (n+1,) rad/s: what the surface turns
         direction = np.zeros((n1, 2))
         if steady and (velocity != 0.0 or rotary != 0.0):
             vx = np.full(n1, velocity)
-            vt = rotary * radius * self.mesh.rotation_active
+            vt = turning * radius
             norm = np.hypot(vx, vt)
             moving = norm > 0
             direction[moving, 0] = vx[moving] / norm[moving]
             direction[moving, 1] = vt[moving] / norm[moving]
         bit_torque = scenario.bottom.bit_torque or 0.0
-        static_bit = -bit_torque * np.sign(rotary) if steady else 0.0
-        u0, theta0, tension, torque, normal = self._equilibrium(direction, static_bit)
+        omega_bit = float(turning[-1])
+        # The step's bit law (τ = −T_bit·ω/max(|ω|, ω_ref)) at the steady bit speed.
+        static_bit = -bit_torque * omega_bit / max(abs(omega_bit), BIT_TORQUE_REFERENCE_SPEED) if steady else 0.0
+        drag = (self.damping_axial * velocity, self.damping_torsion * turning)
+        u0, theta0, tension, torque, normal = self._equilibrium(direction, static_bit, drag)
         dt = scenario.solver.dt
         history = np.arange(3)[:, None] * dt
         u = u0[None, :] - history * velocity
-        theta = theta0[None, :] - history * rotary * self.mesh.rotation_active
+        theta = theta0[None, :] - history * turning
         friction_possible = self.friction_on and not steady
         stuck = (normal > 0.0) & friction_possible
         stuck[0] = False
@@ -397,15 +441,35 @@ class Engine:
             # The equilibrium held node 0 at u = 0, θ = 0 by the hold springs: their reactions.
             hookload=self.hold_axial * float(u0[0]),
             surface_torque=-self.hold_torsion * float(theta0[0]) if self.mesh.rotation_active[0] else 0.0,
+            # Every bottom hold starts where the free string puts it: only the bit torque acts.
+            bottom_torque=-static_bit if bottom_angle is None else 0.0,
         )
 
     def _equilibrium(
-        self, direction: FloatArray, bit_torque: float
+        self,
+        direction: FloatArray,
+        bit_torque: float,
+        drag: tuple[FloatArray | float, FloatArray | float] = (0.0, 0.0),
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
         """Static (or steady-sliding) equilibrium with the surface held at 0 and the bottom free.
 
-        Sliding nodes (``direction`` ≠ 0) carry dynamic friction μ_d·N(T) against
-        their direction; N depends on T, so iterate (fixed point).
+        Axially ``K·u = W − μ_d·N(T)·d_ax − B·V`` and in rotation
+        ``K_r·θ = −μ_d·N·r·d_tan − B_r·ω + τ_bit`` (``drag`` = (B·V, B_r·ω), the
+        viscous forces of the steady motion).  Sliding nodes (``direction`` ≠ 0)
+        carry dynamic friction μ_d·N(T) against their direction; N depends on
+        T, so the axial solve is a fixed point, iterated until the displacement
+        changes by less than ``1e-9 m + 1e-12·|u|``; if it does not within
+        :data:`EQUILIBRIUM_ITERATIONS` it raises :class:`ConvergenceError`
+        rather than starting the run from a state that is not an equilibrium.
+
+        The torsional solve has node 0 held by the surface hold spring and is
+        regular wherever the surface's chain of torque-carrying elements
+        reaches.  Only what is singular is regularised: nodes that carry no
+        torque (cable) get a unit diagonal and no load, and a torque-carrying
+        piece that hangs on cable (a tool below a wireline: nothing turns it)
+        is held at θ = 0 by the hold spring with no load.  No spring to ground
+        touches the driven string, so the torque it carries is exactly the
+        load below (a spring on every node would leak torque to ground: ~n²).
         """
         mesh = self.mesh
         n1 = mesh.n_nodes
@@ -415,11 +479,13 @@ class Engine:
         tension = np.zeros(mesh.n_elements)
         normal = np.zeros(n1)
         u = np.zeros(n1)
-        for _ in range(50):
+        axial_drag, torsion_drag = drag
+        change = math.inf
+        for _ in range(EQUILIBRIUM_ITERATIONS):
             node_tension = _node_values(tension)
             normal = self.contact.normal_force(node_tension) if self.friction_on else np.zeros(n1)
             friction = self.mu_dynamic * normal
-            rhs = self.gravity - friction * direction[:, 0]
+            rhs = self.gravity - friction * direction[:, 0] - axial_drag
             accel_mode = (
                 accelerator_mode(self.accelerator_model, float(u[self.accelerator_model.element + 1]
                                                                - u[self.accelerator_model.element]))
@@ -431,18 +497,29 @@ class Engine:
             tension_new = self._element_tension(u_new, None, accel_mode)
             change = float(np.max(np.abs(u_new - u)))
             u, tension = u_new, tension_new
-            if change < 1e-9:
+            if not (math.isfinite(change) and change < 1e3 * self.scenario.string_length):
                 break
+            if change < 1e-9 + 1e-12 * float(np.max(np.abs(u))):
+                break
+        else:
+            change = math.nan
+        if not change < 1e-9 + 1e-12 * float(np.max(np.abs(u))):
+            raise ConvergenceError(
+                f"the initial equilibrium (initial: {self.scenario.initial.value}) did not converge in "
+                f"{EQUILIBRIUM_ITERATIONS} iterations: wall contact and tension feed each other without a "
+                "fixed point (a string pushed into lock-up?); try initial: rest, less friction or a lighter string"
+            )
         theta = np.zeros(n1)
         torque = np.zeros(mesh.n_elements)
         if self.rotation:
             lo_r, di_r, up_r = (b.copy() for b in self.torsion_bands)
-            # A tool hanging on cable is free in rotation: regularise so the static solve is not singular.
-            di_r = di_r + self.inactive_rotation + 1e-12 * self.hold_torsion
+            driven = self.driven_rotation
+            floating = mesh.rotation_active & ~driven
+            di_r = di_r + self.inactive_rotation + floating * self.hold_torsion
             di_r[0] += self.hold_torsion
-            rhs_r = -self.mu_dynamic * normal * mesh.node_radius * direction[:, 1]
+            rhs_r = -self.mu_dynamic * normal * mesh.node_radius * direction[:, 1] - torsion_drag
             rhs_r[-1] += bit_torque
-            theta = solve_tridiagonal(lo_r, di_r, up_r, rhs_r * mesh.rotation_active)
+            theta = solve_tridiagonal(lo_r, di_r, up_r, rhs_r * driven)
             torque = self.k_torsion * (theta[:-1] - theta[1:])
         return u, theta, tension, torque, normal
 
@@ -522,10 +599,11 @@ class Engine:
         nodes[kernel.R_F_H] = contact.helical_load
         nodes[kernel.R_TOOL] = contact.tool_bending_force
         self._nodes = nodes
-        # One contact piece per node: (W·ĝ⊥, Δt̂).
-        self._pieces = np.ascontiguousarray(np.hstack([contact.gravity_normal_force, contact.delta_tangent]))
+        # The contact pieces of each node's share of hole (contact.py): (a_p, Δt̂_p) rows.
+        self._pieces = np.ascontiguousarray(np.hstack([contact.piece_weight_normal, contact.piece_delta_tangent]))
         index = np.zeros(kernel.I_PIECES + n1 + 1, dtype=np.int64)
-        index[kernel.I_PIECES:] = np.arange(n1 + 1)
+        index[kernel.I_PIECES:kernel.I_PIECES + n1] = contact.piece_offset
+        index[-1] = self._pieces.shape[0]
         self._index = index
 
         s = np.zeros(kernel.SCALARS)
@@ -603,6 +681,8 @@ class Engine:
         s[kernel.S_ACCEL] = state.accelerator
         s[kernel.S_HOOK] = state.hookload
         s[kernel.S_SURF_TQ] = state.surface_torque
+        s[kernel.S_BOT_F] = state.bottom_force
+        s[kernel.S_BOT_TQ] = state.bottom_torque
         s[kernel.S_ITER] = state.iterations
         s[kernel.S_CONV] = state.converged
         self._state_view = None
@@ -663,6 +743,8 @@ class Engine:
             normal_force=nodes[kernel.R_NORMAL].copy(),
             hookload=float(s[kernel.S_HOOK]),
             surface_torque=float(s[kernel.S_SURF_TQ]),
+            bottom_force=float(s[kernel.S_BOT_F]),
+            bottom_torque=float(s[kernel.S_BOT_TQ]),
             iterations=int(s[kernel.S_ITER]),
             converged=bool(s[kernel.S_CONV]),
         )
@@ -779,6 +861,10 @@ class Engine:
             )
             jar_pos = jar_position(self.jar, condition, float(u[e + 1] - u[e]))
         stuck = nodes[kernel.R_STUCK] != 0.0
+        tension_at_node = point_values(float(s[kernel.S_HOOK]), element_tension, float(s[kernel.S_BOT_F]),
+                                       self.below_share)
+        torque_at_node = point_values(float(s[kernel.S_SURF_TQ]), element_torque, float(s[kernel.S_BOT_TQ]),
+                                      self.below_share)
         return Snapshot(
             time=float(s[kernel.S_TIME]),
             hookload=float(s[kernel.S_HOOK]),
@@ -803,6 +889,9 @@ class Engine:
             top_drive_mode=(TopDriveMode.TORQUE_LIMIT if s[kernel.S_TD_LIMIT] else TopDriveMode.SPEED).value,
             buckling=self.contact.buckling_state(tension),
             probe_nodes=self.probe_nodes,
+            tension_at_node=tension_at_node,
+            torque_at_node=torque_at_node,
+            bottom_held=not math.isnan(s[kernel.S_BOT_AX]),
         )
 
 
@@ -821,3 +910,39 @@ _JAR_CODES = {
 _JAR_STATES = {code: state for state, code in _JAR_CODES.items()}
 #: Distinct (dt, dt₁, dt₂) step histories whose scheme weights are kept.
 _WEIGHT_CACHE_SIZE = 64
+
+
+def _below_share(mesh: Mesh) -> FloatArray:
+    """s_i: the share of node i's lumped load that comes from its half-element below (see :func:`point_values`).
+
+    The buoyed weight of the two half-elements (their length where a weight is
+    not positive); node 0 has no half above (s₀ = 1), node n none below (s_n = 0).
+    """
+    weight = mesh.element_property("buoyed_weight_per_length") * mesh.element_length
+    length = mesh.element_length.copy()
+    half = np.where(weight > 0.0, weight, length) / 2.0
+    above = np.concatenate([[0.0], half])
+    below = np.concatenate([half, [0.0]])
+    share = below / (above + below)
+    return np.asarray(share, dtype=float)
+
+
+def point_values(top: float, element_values: FloatArray, bottom: float, below_share: FloatArray) -> FloatArray:
+    """Tension (or torque) at each node's own point, from the element values around it.
+
+    Node i stands for the half-elements on either side of it; its lumped load
+    ``L_i = T_above − T_below`` (weight, friction, inertia) is theirs.  At the
+    node's point the tension is the one below plus the below half's share
+    ``T_i = T_below + s_i·(T_above − T_below)``, with the share s_i of the
+    buoyed weight.  It is the soft string's continuous T(s) at the node: exact
+    in static equilibrium (``T = weight below``, any inclination), and the same
+    from either side, so a section top reads its own section's force, not the
+    element of the section above.  ``top`` is the tension "above" node 0 (the
+    surface reaction, so node 0 reads the hook load) and ``bottom`` the one
+    "below" node n (the bottom's applied load, so node n reads it).
+    """
+    extended = np.concatenate([[top], element_values, [bottom]])
+    above, below = extended[:-1], extended[1:]
+    values = below + below_share * (above - below)
+    values[0], values[-1] = top, bottom  # s₀ = 1, s_n = 0 exactly
+    return np.asarray(values, dtype=float)

@@ -177,6 +177,8 @@ S_ITER = 16
 S_CONV = 17
 S_NEV = 18
 S_BAD_NODE = 19  # node where the solution became non-finite (−1: none)
+S_BOT_F = 51  # the bottom condition's force on the bottom node, N (+ downhole)
+S_BOT_TQ = 52  # its torque resisting the bottom node's rotation, N·m
 P_HOLD_AX = 20
 P_HOLD_TO = 21
 P_MU_D = 22
@@ -379,20 +381,22 @@ def normal_force(nodes: FloatArray, pieces: FloatArray, index: IntArray, i: int,
     """N_i at node tension T (contact.py): ``Σ_p |a_p + T·Δt̂_p| + ΔL·n_b(F) + N_tool``.
 
     ``a_p`` the weight's normal share and ``Δt̂_p`` the turn of piece p of the
-    node's hole; buckling with F = max(0, −T): ``n_b = share·r_c·F²/EI``,
-    share 0.125 past the sinusoidal load F_s, 0.25 past the helical F_h.
+    node's hole (the quadrature of ``∫|T·κ⃗ + w·ĝ⊥| ds`` over its share);
+    buckling with F = max(0, −T): ``n_b = share·r_c·F²/EI``, share 0.125 past
+    the sinusoidal load F_s, 0.25 past the helical F_h.  The arithmetic of
+    contact.node_normal_force.
     """
     normal = 0.0
     for p in range(index[I_PIECES + i], index[I_PIECES + i + 1]):
         vx = pieces[p, 0] + tension * pieces[p, 3]
         vy = pieces[p, 1] + tension * pieces[p, 4]
         vz = pieces[p, 2] + tension * pieces[p, 5]
-        normal += math.sqrt((vx * vx + vz * vz) + vy * vy)  # numpy einsum's order (version 1)
+        normal += math.sqrt(vx * vx + vy * vy + vz * vz)
     compression = max(-tension, 0.0)
     if compression > nodes[R_F_S, i]:
         share = 0.25 if compression > nodes[R_F_H, i] else 0.125
-        extra = share * nodes[R_CLEAR, i] * (compression * compression) / nodes[R_EI, i]
-        normal = normal + extra * nodes[R_NODE_LEN, i]
+        per_length = share * nodes[R_CLEAR, i] / nodes[R_EI, i]
+        normal += per_length * compression * compression * nodes[R_NODE_LEN, i]
     return normal + nodes[R_TOOL, i]
 
 
@@ -962,6 +966,31 @@ def after_step(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatArra
 
 
 @numba.njit(cache=True, nogil=True)
+def bottom_loads(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatArray, d0: float,
+                 bit_damping: float) -> None:
+    """The bottom's applied load (model.md §5), for the bottom probe.
+
+    Force: the hold reaction ``K_hold·(u_hold − u_n)`` of a held bottom, the
+    formation spring ``k_s·(u_n(0) − u_n)``, else 0.  Torque: the hold reaction
+    ``K_hold·(θ_n − θ_hold)`` of a held bit, else the bit law's
+    ``T_bit/max(|ω|, ω_ref)·ω`` with ω the scheme's velocity ``d₀·θ_n + Σd_k·θ``.
+    """
+    last = u.size - 1
+    if not math.isnan(s[S_BOT_AX]):
+        s[S_BOT_F] = s[P_HOLD_AX] * (s[S_BOT_AX] - u[last])
+    elif s[P_SPRING_K] != 0.0:
+        s[S_BOT_F] = s[P_SPRING_K] * (s[P_U0_BOTTOM] - u[last])
+    else:
+        s[S_BOT_F] = 0.0
+    if s[P_ROTATION] == 0.0:
+        s[S_BOT_TQ] = 0.0
+    elif not math.isnan(s[S_BOT_ANG]):
+        s[S_BOT_TQ] = s[P_HOLD_TO] * (theta[last] - s[S_BOT_ANG])
+    else:
+        s[S_BOT_TQ] = bit_damping * (d0 * theta[last] + nodes[R_HV_T, last])
+
+
+@numba.njit(cache=True, nogil=True)
 def step(nodes: FloatArray, pieces: FloatArray, index: IntArray, s: FloatArray, w: FloatArray,
          dt: float, surface_position: float, rotary_command: float) -> int:
     """Advance the model by dt in place; returns 0, or 1 if the solution became non-finite.
@@ -1007,6 +1036,7 @@ def step(nodes: FloatArray, pieces: FloatArray, index: IntArray, s: FloatArray, 
     u = nodes[R_U + cur_u]
     theta = nodes[R_T + cur_t]
     after_step(nodes, s, u, theta, u1, th1, dt, t, surface_position, rotary_command)
+    bottom_loads(nodes, s, u, theta, w[4], bit_damping)
 
     # Commit: the final iterate becomes u_j; the ring shifts (u_{j−3} and the other spare become free).
     for ring, final in ((I_RING_U, cur_u), (I_RING_T, cur_t)):
