@@ -40,17 +40,21 @@ an assembled matrix is compared with the factored one and re-factored only from
 its first changed row (a stuck/slip change or a jar/accelerator mode change is
 a local update; with a fixed dt and no change the step only substitutes).
 
-Arithmetic.  Everything is evaluated in the order the numpy engine of
-version 1 did, except (a) the tri-diagonal solve, which runs the Thomas
-recurrences as :data:`CHUNKS` independent chains joined by their products
-(:func:`solve`), with the divisions of the recurrence replaced by products
-with stored reciprocals, and (b) ``hypot(a, b)`` evaluated as
-``sqrt(a² + b²)``.  Both change results by rounding only (≲ 1e-15
-relative per step); a serial Thomas solve is a chain of ~30 cycles per node and
-could not meet the speed targets of issue 9.  With ``P_REFERENCE = 1`` the
-kernel uses the serial division-form Thomas solve and ``hypot`` instead:
-version 1's arithmetic exactly (test_kernel.py checks both against the golden
-outputs).
+Arithmetic.  By default every quantity is evaluated in the floating-point
+order of the numpy engine of version 1 (the serial Thomas solve with its
+divisions, ``hypot``, numpy's order of the 3-vector norm), so the golden
+outputs are reproduced bit for bit: the hook load is a hold-spring reaction
+``K_hold·(u₀ − u_surface)`` (a difference of nearly equal displacements times
+~1e12 N/m) and stick-slip decisions are thresholds, so any re-association
+moves the hook load by ~1e-7 of its range and makes stick-slip runs diverge in
+detail (measured: O(1) differences in ``topdrive_stall_l_well``); 1e-9 of range
+is only reachable with the same arithmetic.  ``P_FAST = 1`` (``Engine(...,
+fast_arithmetic=True)``) runs the Thomas recurrences as :data:`CHUNKS`
+independent chains joined by their products (:func:`solve`) with products by
+stored reciprocals instead of divisions, and ``sqrt(a² + b²)`` for hypot: the
+same model to rounding, meant for forecasts and ensembles; a serial Thomas
+solve is a dependency chain of ~30 cycles per node (multiply, subtract,
+divide, then multiply, subtract back), which bounds the exact path.
 """
 
 from __future__ import annotations
@@ -376,7 +380,7 @@ def element_tension(nodes: FloatArray, s: FloatArray, u: FloatArray) -> None:
 # ================================================================ contact (contact.py)
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def normal_force(nodes: FloatArray, pieces: FloatArray, index: IntArray, i: int, tension: float) -> float:
     """N_i at node tension T (contact.py): ``Σ_p |a_p + T·Δt̂_p| + ΔL·n_b(F) + N_tool``.
 
@@ -563,7 +567,7 @@ def solve_exact(fa: FloatArray, rhs_a: FloatArray, xa: FloatArray, ft: FloatArra
         xa[i] -= ca[i] * xa[i + 1]
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, inline="always")
 def _hypot(a: float, b: float, reference: bool) -> float:
     if reference:
         return math.hypot(a, b)
