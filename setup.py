@@ -15,13 +15,20 @@ Three ways in (docs/install.md):
 * the pinned development environment: ``requirements.txt`` (exact versions,
   the only place with ``==``), installed by ``scripts/setup_env.sh``.
 
-Version ranges here are the compatible ones: a lower bound is the oldest
-release the code is known to need (numpy 2.0 for ``np.concat``, numba 0.60
-for numpy 2) or, where no older release has been tried, the one
-requirements.txt pins; the upper bound stops at the next major release
-(the next minor one for the 0.x libraries, whose minor releases change API).
-``scripts/check_wheel.sh`` builds the wheel and runs it in a fresh venv
-with the pinned versions.
+Version ranges here are the compatible ones; the exact, tested versions are
+pinned in requirements.txt, and ``scripts/check_wheel.sh`` builds the wheel
+and runs it in a fresh venv with those.  The runtime lower bounds were run
+too (a venv with numpy 2.0.2, numba 0.60.0, matplotlib 3.8.4, PyYAML 6.0.1,
+pint 0.24.4, tqdm 4.60.0, zstandard 0.22.0, rosbags 0.11.9, mcap 1.6.0:
+``athena simulate`` and test_units, test_scenario, test_bag,
+test_reference_cases, test_cli, test_steady, test_friction gave the same
+results as the pinned set).  Why not older: numpy 2.0 brings ``np.concat``;
+numba 0.60 is the first for numpy 2; pint 0.24.0 does not import with the
+current flexparser.  Upper bounds stop at the next major release; for
+rosbags and pint, 0.x libraries whose minor releases change API, at the next
+minor one; numba and zstandard have none (every release is a 0.x minor that
+keeps the API, and numba must follow numpy).  Test and lint tools: at least
+the pinned version's line.
 """
 
 from pathlib import Path
@@ -33,9 +40,9 @@ PACKAGE = "athena_ros"
 INSTALL_REQUIRES = [
     "numpy>=2.0,<3",
     "numba>=0.60",
-    "matplotlib>=3.8,<4",
-    "pyyaml>=6.0,<7",
-    "pint>=0.24,<0.26",
+    "matplotlib>=3.8.4,<4",
+    "pyyaml>=6.0.1,<7",
+    "pint>=0.24.4,<0.26",
     "tqdm>=4.60,<5",
     "zstandard>=0.22",
     "rosbags>=0.11.9,<0.12",
@@ -55,17 +62,17 @@ EXTRAS_REQUIRE = {
         "ros-jazzy-rmw-fastrtps-cpp~=8.4",
     ],
     "test": [
-        "pytest>=8",
-        "pytest-timeout>=2.3",
+        "pytest>=9",
+        "pytest-timeout>=2.4",
         "scipy>=1.13",
-        "mcap-ros2-support>=0.5",
-        "setuptools>=64",
-        "packaging>=23",
+        "mcap-ros2-support>=0.6",
+        "setuptools>=80",
+        "packaging>=26",
     ],
     "lint": [
-        "ruff>=0.15",
-        "mypy>=1.15",
-        "types-pyyaml",
+        "ruff>=0.17",
+        "mypy>=2.4",
+        "types-pyyaml>=6.0",
     ],
 }
 
