@@ -35,7 +35,7 @@
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
   <exec_depend>python3-mcap-pip</exec_depend>      <!-- custom -->
-  <exec_depend>python3-pint</exec_depend>          <!-- custom -->
+  <exec_depend>python3-pint-pip</exec_depend>      <!-- custom -->
   <exec_depend>python3-zstandard</exec_depend>     <!-- custom -->
 
   <test_depend>python3-pytest</test_depend>

@@ -6,10 +6,19 @@
 #   echo "yaml file://$(pwd)/rosdep/athena_ros.yaml" | sudo tee /etc/ros/rosdep/sources.list.d/50-athena-ros.list
 #   rosdep update
 #
-# Distribution packages where Debian and Ubuntu ship them, else pip (the PyPI name).
-python3-pint:
-  debian: [python3-pint]
-  ubuntu: [python3-pint]
+# Distribution packages where Debian and Ubuntu ship a recent enough one, else pip (the PyPI name).
+python3-pint-pip:
+  # pip, not the distribution package: units.py needs pint >= 0.24.4 (setup.py), newer than
+  # Debian 12's python3-pint (0.19).
+  debian:
+    pip:
+      packages: [pint]
+  ubuntu:
+    pip:
+      packages: [pint]
+  fedora:
+    pip:
+      packages: [pint]
 python3-zstandard:
   debian: [python3-zstandard]
   ubuntu: [python3-zstandard]

@@ -61,7 +61,7 @@ DEPENDENCIES: dict[str, Dependency] = {
     "tqdm": Dependency("python3-tqdm", "tqdm"),
     "rosbags": Dependency("python3-rosbags-pip", "rosbags"),
     "mcap": Dependency("python3-mcap-pip", "mcap"),
-    "pint": Dependency("python3-pint", "pint"),
+    "pint": Dependency("python3-pint-pip", "pint"),
     "zstandard": Dependency("python3-zstandard", "zstandard"),
     "rclpy": Dependency("rclpy", "ros-jazzy-rclpy", "ros"),
     "std_msgs": Dependency("std_msgs", "ros-jazzy-std-msgs", "ros"),
