@@ -10,7 +10,7 @@ athena_twin:
     tick_rate: 250.0         # how often the model is advanced to the clock, Hz, [1, 2000]
     downhole_probe: ""       # probe for downhole/tension; "" = top of the first tool/jar/fish section
     input_timeout: 1.0       # s: older input is stale (WARN; ERROR at 5x), [0.01, 3600]
-    max_lag: 0.5             # s: lag beyond which the model skips ahead (overrun), [0.001, 60]
+    max_lag: 0.5             # s: lag beyond which the model skips ahead (overrun), [0.01, 60], >= 5/tick_rate + 2 dt
     safe_working_load: 0.0   # N: tension alarm threshold; 0 = off, [0, 1e8]
     record: true             # record every input and output to a rosbag2 MCAP bag
     record_dir: runs         # each run's bag goes to record_dir/<scenario>_<date>_<time>
