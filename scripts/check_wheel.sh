@@ -6,7 +6,7 @@
 #      does not ignore; no build/ or egg-info left over from an earlier build), failing on any
 #      warning of the build backend;
 #   2. make a fresh venv and install the wheel, with its [ros] and [test] extras, at the versions
-#      requirements.txt pins (pip's cache makes this ~30 s), then `pip check`;
+#      requirements.txt pins (used as constraints; pip's cache makes this ~30 s), then `pip check`;
 #   3. from a folder outside the repository: `athena simulate` on the scenario the wheel installed
 #      under share/athena_ros (outputs checked), `athena_twin --help`, and the ament index lookup
 #      of the package share (launch file and params file there).
@@ -55,8 +55,9 @@ vpy=$venv/bin/python
 # Same bootstrap pins as scripts/setup_env.sh.
 "$vpy" -m pip install -q "pip==26.3" "setuptools==80.9.0" "wheel==0.45.1" >"$log" 2>&1 \
   || fail "install: bootstrap pins"
-"$vpy" -m pip install -q -r requirements.txt "${wheel}[ros,test]" >"$log" 2>&1 \
-  || fail "install: the wheel with the pinned requirements (are setup.py's ranges compatible with requirements.txt?)"
+# requirements.txt as constraints: the wheel's own dependencies, at the pinned versions (not the dev tools).
+"$vpy" -m pip install -q -c requirements.txt "${wheel}[ros,test]" >"$log" 2>&1 \
+  || fail "install: the wheel with the pinned versions (are setup.py's ranges compatible with requirements.txt?)"
 "$vpy" -m pip check >"$log" 2>&1 || fail "install: pip check found inconsistent dependencies"
 
 step "running from the install"
