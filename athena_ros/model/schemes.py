@@ -23,6 +23,21 @@ is a function from the step history (dt_j, dt_{j−1}, dt_{j−2}) to (d, c);
   interpolating polynomial through the last 3 (velocity) or 4 (acceleration)
   points (divided differences, Fornberg's algorithm), which reduce to the
   uniform formulas when the steps are equal.  No fall-back is needed.
+
+**Numerical damping** (docs/schemes.md; checked against the engine by
+test_numerical_damping.py).  On an undamped mode ω at step dt (Ω = ω·dt):
+
+* ``simple`` solves ``(1 + Ω²)z² − 2z + 1 = 0`` each step, z = 1/(1 ∓ iΩ): the
+  amplitude decays at ``ln(1 + Ω²)/(2dt) ≈ ω²·dt/2`` per second, so it **removes
+  energy at ω²·dt per second** (a viscous ζ ≈ ω·dt/2 on every mode; 1 − e^(−π·ω·dt)
+  of the amplitude per period).  A tool on 300 ft of cable swinging at 11.6 rad/s
+  loses 77% of its energy over 20 periods at 1 ms.
+* ``forward`` solves ``(2 + Ω²)z³ − 5z² + 4z − 1 = 0``: ``≈ ω⁴·dt³/2`` per second
+  (π·Ω³ per period; 0.02% of the same swing's energy over 20 periods).
+
+So choose ``forward`` where the result is a decay, a ring-down or a period
+(the yo-yo examples use it); ``simple`` where mesh-scale ringing should die
+and the low modes are what matters.
 """
 
 from __future__ import annotations

@@ -26,6 +26,6 @@ initial: rest
 solver:
   element_length: "50 ft"
   dt: "1 ms"
-  scheme: simple
+  scheme: forward   # the ring-down is the point: simple would add ω²·dt of damping (docs/schemes.md)
   duration: "10 s"
   output_interval: "10 ms"

@@ -21,6 +21,6 @@ initial: rest
 solver:
   element_length: "50 ft"
   dt: "1 ms"
-  scheme: forward
+  scheme: forward   # the ring-down is the point: simple would add ω²·dt of damping (docs/schemes.md)
   duration: "12 s"
   output_interval: "10 ms"
