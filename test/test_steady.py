@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+from athena_ros import outdir
 from athena_ros.errors import InputError
 from athena_ros.model import si
 from athena_ros.model.config import (
@@ -487,7 +488,8 @@ def test_cli_writes_the_steady_files(tmp_path: Path, capsys: pytest.CaptureFixtu
     rc = main([str(path), "--out", str(out), "--units", "oilfield", "--friction", "0.1,0.3", "--no-plots",
                "--weight-on-bit", "10000 lbf"])
     assert rc == 0
-    assert sorted(p.name for p in out.iterdir()) == ["broomstick.csv", "steady.csv", "steady_summary.json"]
+    written = sorted(p.name for p in out.iterdir() if p.name != outdir.MARKER)  # the marker: athena_ros/outdir.py
+    assert written == ["broomstick.csv", "steady.csv", "steady_summary.json"]
     summary = json.loads((out / "steady_summary.json").read_text())
     on_bottom = summary["operations"]["rotate_on_bottom"]
     off_bottom = summary["operations"]["rotate_off_bottom"]
