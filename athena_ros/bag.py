@@ -194,7 +194,25 @@ class _Topic:
     qos: list[dict[str, Any]]  # offered_qos_profiles as metadata.yaml (version 9) writes them
     type_hash: str
     encoding: str = "cdr"
-    count: int = 0
+    count: int = 0  # messages written (accepted)
+    committed: int = 0  # of them, in the file (what metadata.yaml counts)
+
+
+#: libyaml's safe dumper where PyYAML has it (metadata.yaml is rewritten at commits: ~20× faster).
+_YamlDumper: Any = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
+
+#: Bytes of messages waiting in the reorder window beyond which a commit takes them all (bounds memory).
+_WAITING_LIMIT = 16 * 1024 * 1024
+
+
+class _Pending(NamedTuple):
+    """A message waiting for its commit (sorted by log time, then arrival)."""
+
+    stamp: int
+    arrival: int
+    topic: _Topic
+    publish_time: int
+    data: bytes
 
 
 def _record(write: Callable[[RecordBuilder], None]) -> bytes:
@@ -255,25 +273,40 @@ class BagWriter:
     folder's name, or ``file_stem`` where the folder is a staging folder that
     will be renamed).
 
-    Flush policy (crash safety).  Messages collect in an open chunk in
-    memory.  The chunk is closed and *committed* when it reaches
-    ``chunk_size`` bytes uncompressed (default 512 KiB), when a message comes
-    ``flush_interval`` seconds of wall time (default 1 s) after the last
-    commit, at :meth:`flush` and at :meth:`close`.  A commit writes the new
+    Flush policy (crash safety).  Written messages wait in memory and are
+    *committed* (closed into a chunk and written to the file) when
+    ``chunk_size`` bytes (default 512 KiB) have come since the last commit,
+    when a message comes ``flush_interval`` seconds of wall time (default
+    1 s) after the last commit, at :meth:`flush` and at :meth:`close`.  A commit writes the new
     chunk (with its message indexes) followed by a valid end of file
     (:data:`_OPEN_TAIL`: Data End, a Footer without summary, the magic) in
     one ``pwrite`` at the end of the data, over the previous end of file, and
     then rewrites ``metadata.yaml`` (atomically, by rename) with the committed
-    counts.  So between commits the file on disk is a complete, valid MCAP
+    counts (rosbags takes the counts from it).  So between commits the file on disk is a complete, valid MCAP
     file holding every committed message: a process killed at any moment
     leaves a bag that rosbags, mcap's reader and ``ros2 bag`` open as is,
     with everything up to the last commit (only a kill inside the commit's
     ``pwrite`` itself leaves a file without its end; :func:`read_bag` reads
     that up to its last complete chunk and ``athena bag repair`` rewrites
     it).  The clean close writes the full summary (schemas, channels,
-    statistics, chunk and metadata indexes) and fsyncs the file.  What a crash
-    loses is the open chunk: at most ``flush_interval`` seconds or
-    ``chunk_size`` bytes of messages.
+    statistics, chunk and metadata indexes) and fsyncs the file.
+
+    Order.  A file without an index is read in file order, and rosbags
+    refuses one whose messages are not in log-time order.  The live node's
+    messages come slightly out of order (a sample stamped with model time
+    after a diagnostic stamped with the clock), so a commit sorts the waiting
+    messages by log time and writes only those older than the newest by
+    more than ``reorder_window`` (default 1 s, more than the node's
+    ``max_lag``); the younger ones wait for the next commit.  A message that
+    arrives older than what is committed already (more than the window
+    late, or after :meth:`flush`, which commits everything) is written all the
+    same and :attr:`in_order` becomes False (as when more than
+    max(8 × ``chunk_size``, 16 MiB) wait, which commits them all to bound
+    memory): mcap's reader and ours still
+    read such a crashed file, rosbags only after ``athena bag repair`` (or
+    the clean close, whose index orders it).  What a crash loses is what was
+    waiting: at most ``flush_interval`` + ``reorder_window`` seconds (or
+    ``chunk_size`` bytes) of messages; :meth:`flush` bounds it explicitly.
     """
 
     def __init__(
@@ -285,10 +318,12 @@ class BagWriter:
         compression: bool = True,
         custom_data: Mapping[str, str] | None = None,
         file_stem: str | None = None,
+        reorder_window: float = 1.0,
     ) -> None:
         self.path = Path(path)
         self.flush_interval = flush_interval
         self.chunk_size = chunk_size
+        self.reorder_window_ns = max(0, round(reorder_window * NS))
         self.compression = CompressionType.ZSTD if compression else CompressionType.NONE
         self.custom_data = dict(custom_data or {})
         self.mcap_path = self.path / f"{file_stem or self.path.name}_0.mcap"
@@ -301,6 +336,14 @@ class BagWriter:
         self._end_ns: int | None = None
         self._last_flush = time.monotonic()
         self._failed = False
+        self._pending: list[_Pending] = []
+        self._pending_bytes = 0
+        self._new_bytes = 0  # written since the last commit
+        self._arrivals = 0
+        self._newest_ns: int | None = None
+        self._committed_max_ns: int | None = None
+        #: False once a message had to be committed after a newer one (see the class docstring).
+        self.in_order = True
         self.commits = 0
 
     # -- lifecycle
@@ -330,6 +373,7 @@ class BagWriter:
         try:
             if self._failed:
                 return  # a commit failed (disk full): the file holds the last good commit; don't write over it
+            self._feed(everything=True, writer=writer)
             serialized = yaml.safe_dump(self._metadata()["rosbag2_bagfile_information"])
             writer.add_metadata("rosbag2", {"serialized_metadata": serialized})
             writer.finish()
@@ -429,31 +473,57 @@ class BagWriter:
             msg = f"time stamp {stamp} ns on {topic} in {self.path} is outside 0 … 2^64 ns"
             raise BagError(msg)
         published = stamp if publish_time_ns is None else int(publish_time_ns)
-        writer.add_message(entry.channel_id, log_time=stamp, data=data, publish_time=published,
-                           sequence=entry.count % 2**32)
+        self._pending.append(_Pending(stamp, self._arrivals, entry, published, bytes(data)))
+        self._arrivals += 1
+        self._pending_bytes += len(data) + 32
+        self._new_bytes += len(data) + 32
         entry.count += 1
-        self._start_ns = stamp if self._start_ns is None else min(self._start_ns, stamp)
-        self._end_ns = stamp if self._end_ns is None else max(self._end_ns, stamp)
-        if self._stream.buffer:  # the mcap writer closed a chunk at chunk_size: commit it now
+        self._newest_ns = stamp if self._newest_ns is None else max(self._newest_ns, stamp)
+        if self._new_bytes >= self.chunk_size or time.monotonic() - self._last_flush >= self.flush_interval:
+            self._feed(everything=self._pending_bytes >= max(8 * self.chunk_size, _WAITING_LIMIT), writer=writer)
+            writer.flush()
             self._commit()
             self._write_metadata()
             self._last_flush = time.monotonic()
-        elif time.monotonic() - self._last_flush >= self.flush_interval:
-            self.flush()
 
     def add_attachment(self, name: str, media_type: str, data: bytes, *, log_time_ns: int, create_time_ns: int) -> None:
         """An MCAP attachment (committed with the next chunk)."""
         self._require_open().add_attachment(create_time_ns, log_time_ns, name, media_type, data)
 
     def flush(self) -> None:
-        """Close the open chunk, commit it with a valid end of file and refresh ``metadata.yaml``."""
+        """Commit every waiting message (a chunk and a valid end of file) and refresh ``metadata.yaml``."""
         writer = self._require_open()
+        self._feed(everything=True, writer=writer)
         writer.flush()
         self._commit()
         self._write_metadata()
         self._last_flush = time.monotonic()
 
     # -- internals
+    def _feed(self, *, everything: bool, writer: McapWriter) -> None:
+        """Hand the waiting messages to the mcap writer in log-time order: all, or those older than the
+        newest by more than the reorder window (the class docstring)."""
+        if not self._pending:
+            return
+        self._pending.sort()
+        if everything or self._newest_ns is None:
+            cut = len(self._pending)
+        else:
+            watermark = self._newest_ns - self.reorder_window_ns
+            cut = next((i for i, p in enumerate(self._pending) if p.stamp > watermark), len(self._pending))
+        ready, self._pending = self._pending[:cut], self._pending[cut:]
+        self._pending_bytes = sum(len(p.data) + 32 for p in self._pending)
+        self._new_bytes = 0
+        for p in ready:
+            if self._committed_max_ns is not None and p.stamp < self._committed_max_ns:
+                self.in_order = False
+            writer.add_message(p.topic.channel_id, log_time=p.stamp, data=p.data, publish_time=p.publish_time,
+                               sequence=p.topic.committed % 2**32)
+            p.topic.committed += 1
+            self._committed_max_ns = p.stamp if self._committed_max_ns is None else max(self._committed_max_ns, p.stamp)
+            self._start_ns = p.stamp if self._start_ns is None else min(self._start_ns, p.stamp)
+            self._end_ns = p.stamp if self._end_ns is None else max(self._end_ns, p.stamp)
+
     def _require_open(self) -> McapWriter:
         if self._writer is None:
             msg = f"bag {self.path} is not open for writing"
@@ -489,7 +559,7 @@ class BagWriter:
     def _metadata(self) -> dict[str, Any]:
         start = self._start_ns or 0
         duration = (self._end_ns - start) if self._end_ns is not None else 0
-        count = self.message_count
+        count = sum(t.committed for t in self._topics.values())
         return {
             "rosbag2_bagfile_information": {
                 "version": BAG_VERSION,
@@ -506,7 +576,7 @@ class BagWriter:
                             "offered_qos_profiles": t.qos,
                             "type_description_hash": t.type_hash,
                         },
-                        "message_count": t.count,
+                        "message_count": t.committed,
                     }
                     for t in self._topics.values()
                 ],
@@ -530,7 +600,7 @@ class BagWriter:
         target = self.path / "metadata.yaml"
         tmp = target.with_suffix(".yaml.tmp")
         try:
-            tmp.write_text(yaml.safe_dump(self._metadata(), sort_keys=False), encoding="utf-8")
+            tmp.write_text(yaml.dump(self._metadata(), Dumper=_YamlDumper, sort_keys=False), encoding="utf-8")
             tmp.replace(target)
         except OSError as err:
             msg = f"cannot write {target}: {err.strerror or err}"

@@ -362,29 +362,54 @@ def test_play_run_refuses_bad_rates_given_programmatically() -> None:
 
 
 def test_committed_chunks_are_readable_by_every_tool_while_the_writer_is_open(tmp_path: Path) -> None:
-    """chunk_size 2 KiB, no timer: after every commit (a chunk full) the open bag reads, with rosbags and mcap,
-    as exactly the committed messages; the open chunk is not in the file until it is committed."""
+    """chunk_size 2 KiB, no timer, reorder window 1 s, a message every 10 ms: after every commit the open bag
+    reads, with rosbags and mcap, as exactly the committed messages — those older than the newest by more
+    than the window — in order; the rest waits in memory; flush() commits it all; close() adds the index."""
     path = tmp_path / "open"
-    writer = bags.BagWriter(path, chunk_size=2048, flush_interval=math.inf).open()
+    writer = bags.BagWriter(path, chunk_size=2048, flush_interval=math.inf, reorder_window=1.0).open()
     writer.add_topics([topics.WINCH_VELOCITY])
     seen = 0
     for k in range(600):
         commits = writer.commits
-        writer.write(VELOCITY, T0 + k * 1_000_000, bags.float64(k))
+        writer.write(VELOCITY, T0 + k * 10_000_000, bags.float64(k))
         if writer.commits > commits:
-            committed = k + 1
+            committed = k - 100 + 1  # stamps up to the newest − 1 s (100 messages of 10 ms)
             assert rosbags_values(path) == list(range(committed))
             assert mcap_values(writer.mcap_path) == list(range(committed))
             seen += 1
-    assert seen >= 5
-    assert len(rosbags_values(path)) < 600  # the open chunk is still in memory
+    assert seen >= 5 and writer.in_order
+    assert len(rosbags_values(path)) <= 500
     writer.flush()
     assert anyreader_values(path) == list(range(600))
     writer.close()
     with writer.mcap_path.open("rb") as stream:
         summary = make_reader(stream).get_summary()
     assert summary is not None and summary.statistics is not None and summary.statistics.message_count == 600
-    assert len(summary.chunk_indexes) == seen + 1
+    assert summary.chunk_indexes
+
+
+def test_messages_slightly_out_of_order_are_committed_in_order(tmp_path: Path) -> None:
+    """Stamps jittered by up to ±30 ms (as the live node's samples and diagnostics are): the commits sort
+    them, so the unfinished file is in log-time order and rosbags reads it; one message 5 s late (beyond the
+    1 s window) is still kept, and in_order says the unfinished file needs its index (close or repair)."""
+    rng = np.random.default_rng(3)
+    path = tmp_path / "jitter"
+    writer = bags.BagWriter(path, chunk_size=1024, flush_interval=math.inf).open()
+    writer.add_topics([topics.WINCH_VELOCITY])
+    stamps = [T0 + k * 10_000_000 + int(rng.integers(-30, 31)) * 1_000_000 for k in range(1000)]
+    for k, stamp in enumerate(stamps):
+        writer.write(VELOCITY, stamp, bags.float64(k))
+    assert writer.in_order and writer.commits > 5
+    store = bags.typestore()
+    with Reader(path) as reader:
+        got = [(t, store.deserialize_cdr(raw, c.msgtype).data) for c, t, raw in reader.messages()]
+    assert [t for t, _ in got] == sorted(t for t, _ in got) and len(got) > 500
+    assert [t for t, _ in got] == sorted(stamps)[: len(got)]
+    writer.write(VELOCITY, stamps[-1] - 5 * NS, bags.float64(-1.0))
+    writer.flush()
+    assert not writer.in_order
+    writer.close()
+    assert len(rosbags_values(path)) == 1001  # the closed file is indexed: rosbags orders it
 
 
 CHILD = """

@@ -19,7 +19,6 @@ from mcap_ros2.decoder import DecoderFactory
 from rosbags.rosbag2 import Reader
 
 from athena_ros import bag as bags
-from athena_ros.errors import BagError
 from athena_ros.replay import replay_bag
 from athena_ros.ros import topics
 from athena_ros.ros.testing import RosPeer, TwinProcess, ros_environment
@@ -163,10 +162,11 @@ def test_killed_node_leaves_the_recording_readable_up_to_the_last_flush(tmp_path
             killed_at = time.time()
             assert twin.stop(signal.SIGKILL) == -signal.SIGKILL
     bag = _only_bag(tmp_path)
-    with pytest.raises(BagError, match="mcap"):
-        bags.read_bag(bag)
     scan = bags.scan_bag(bag)
-    assert scan.problem is not None
+    assert scan.problem is None  # the recorder ends the file validly at every commit (bag.py, BagWriter)
+    with Reader(bag) as reader:  # so rosbags reads it as is, as mcap's reader does
+        assert sum(1 for _ in reader.messages()) == len(scan.messages)
     last = max(m.timestamp_ns for m in scan.messages) / bags.NS
-    assert killed_at - 2.5 < last <= killed_at
+    # lost: what waited for its commit, at most flush_interval (1 s) + reorder_window (1 s) (bag.py, BagWriter)
+    assert killed_at - 3.0 < last <= killed_at
     assert sum(m.topic == "/diagnostics" for m in scan.messages) >= 1
