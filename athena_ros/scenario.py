@@ -161,6 +161,21 @@ def _shorten(text: str) -> str:
     return text if len(text) <= _SHOWN_CHARS else f"{text[: _SHOWN_CHARS - 1]}…"
 
 
+_PATH_SEGMENT = re.compile(r"\[\d+\]|\.?[^.\[]+")
+
+
+def _shorten_path(path: str) -> str:
+    """A key path cut after its last whole segment that fits (``well.depth[0][0]…``)."""
+    if len(path) <= _SHOWN_CHARS:
+        return path
+    kept = ""
+    for segment in _PATH_SEGMENT.findall(path):
+        if len(kept) + len(segment) > _SHOWN_CHARS - 1:
+            break
+        kept += segment
+    return f"{kept or path[: _SHOWN_CHARS - 1]}…"
+
+
 # --- the node tree with paths and lines ------------------------------------------------------------
 
 
@@ -307,7 +322,7 @@ class _Value:
             if key not in allowed:
                 valid = ", ".join(sorted(allowed if listed is None else listed))
                 message = f"unknown key{_suggestion(key, allowed)}; valid keys: {valid}"
-                raise self.source.error(key_line, _shorten(path), message)
+                raise self.source.error(key_line, _shorten_path(path), message)
             if key in entries:
                 message = f"duplicate key (first given at line {entries[key].key_line})"
                 raise self.source.error(key_line, path, message)
@@ -1432,7 +1447,8 @@ def _scan(text: str, source: _Source) -> None:
         if not isinstance(event, yaml.NodeEvent):
             continue
         line = 1 if event.start_mark is None else int(event.start_mark.line) + 1
-        path = _shorten(_event_path(frames, event))
+        full_path = _event_path(frames, event)  # at most MAX_YAML_DEPTH segments
+        path = _shorten_path(full_path)
         tag = getattr(event, "tag", None)
         if tag is not None:
             shown = tag.replace(_TAG_PREFIX, "!!")
@@ -1453,7 +1469,7 @@ def _scan(text: str, source: _Source) -> None:
                 message = f"nested more than {limits.MAX_YAML_DEPTH} levels deep (a scenario needs about six)"
                 raise source.error(line, path, message)
             is_mapping = isinstance(event, yaml.MappingStartEvent)
-            frames.append(_Frame(path=path, is_mapping=is_mapping, anchor=event.anchor, start_count=count - 1))
+            frames.append(_Frame(path=full_path, is_mapping=is_mapping, anchor=event.anchor, start_count=count - 1))
 
 
 def _compose(text: str, source: _Source) -> yaml.Node:

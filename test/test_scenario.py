@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
+import re
 import textwrap
 from pathlib import Path
 
@@ -662,3 +664,263 @@ def test_whole_file_of_the_wrong_kind() -> None:
 def test_parse_scenario_text_is_parse_scenario() -> None:
     assert parse_scenario_text is parse_scenario
     assert isinstance(parse_scenario_text(BASE), Scenario)
+
+
+# --- robustness (issue 8): never a traceback, never a hang, absurd magnitudes refused --------------
+
+DEEP_LIST = "[" * 5000 + "]" * 5000
+DEEP_MAP = "{a: " * 5000 + "1" + "}" * 5000
+ALIAS_BOMB = "".join(f"x{k}: &a{k} [{', '.join([f'*a{k - 1}'] * 10)}]\n" for k in range(1, 8))
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "at", "path", "message"),
+    [
+        pytest.param('depth: "10000 ft"', "depth: " + "9" * 5000, "depth", "well.depth",
+                     "a number of 5000 digits: too large", id="int_beyond_str_digits"),
+        pytest.param('dt: "1 ms"', "dt: " + "9" * 400, "dt:", "solver.dt", "a number of 400 digits",
+                     id="int_beyond_float"),
+        pytest.param("shape: vertical", "shape: [vertical]", "shape", "well.shape",
+                     "expected a single value, got a list", id="shape_list"),
+        pytest.param("shape: vertical", "shape: {vertical: 1}", "shape", "well.shape",
+                     "expected a single value, got a mapping", id="shape_mapping"),
+        pytest.param('depth: "10000 ft"', 'depth: !!int "10000 ft"', "depth", "well.depth",
+                     "the YAML tag !!int is not supported", id="tag_int"),
+        pytest.param('depth: "10000 ft"', 'depth: !!python/object/apply:os.system ["true"]', "depth", "well.depth",
+                     "the YAML tag !!python/object/apply:os.system is not supported", id="tag_python"),
+        pytest.param("name: base", "name: !custom base", "name", "name", "the YAML tag !custom", id="tag_custom"),
+        pytest.param("name: base", f"name: {DEEP_LIST}", "name", "name[0][0][0]", "nested more than 32 levels deep",
+                     id="nested_lists"),
+        pytest.param("name: base", f"name: {DEEP_MAP}", "name", "name.a.a.a", "nested more than 32 levels deep",
+                     id="nested_mappings"),
+        pytest.param("name: base", f"name: base\n{ALIAS_BOMB}", "x6:", "x6[7]", "more than 1,000,000 YAML values",
+                     id="alias_bomb"),
+        pytest.param('depth: "10000 ft"', 'depth: "1e30 ft"', "depth", "well.depth",
+                     "deeper than any well: at most 164042 ft (50000 m)", id="depth_1e30_ft"),
+        pytest.param('hole_diameter: "6 in"', 'hole_diameter: "6 in"\n  tortuosity: {amplitude: 1, period: "0.001 ft"}',
+                     "tortuosity", "well.tortuosity.period", "more than 200,000; use a period of at least",
+                     id="tortuosity_period_0.001_ft"),
+        pytest.param('element_length: "50 ft"', 'element_length: "1e-300 ft"', "element_length",
+                     "solver.element_length", "shorter than any string item: at least", id="element_length_1e-300_ft"),
+        pytest.param('element_length: "50 ft"', 'element_length: "0.04 ft"', "element_length",
+                     "solver.element_length", "into 2.26e+05 nodes, more than 200,000; use an element length of at least 0.0451958 ft",
+                     id="node_cap"),
+        pytest.param('dt: "1 ms"', 'dt: "1e-300 s"', "dt:", "solver.dt", "shorter than the smallest time step",
+                     id="dt_underflows"),
+        pytest.param('dt: "1 ms"', 'dt: "10 s"', "dt:", "solver.dt", 'longer than solver.duration ("5 s")',
+                     id="dt_beyond_duration"),
+        pytest.param('dt: "1 ms"', 'dt: "1 ms"\n  output_interval: "0.1 ms"', "output_interval",
+                     "solver.output_interval", 'shorter than solver.dt ("1 ms")', id="dt_beyond_output_interval"),
+        pytest.param('duration: "5 s"', 'duration: "1e6 s"', "dt:", "solver.dt", "1e+09 steps, more than 1e+08",
+                     id="step_cap"),
+        pytest.param('duration: "5 s"', 'duration: "2e4 s"\n  output_interval: "1 ms"', "output_interval",
+                     "solver.output_interval", "more than 5e+07; use an output interval of at least",
+                     id="output_value_cap"),
+        pytest.param('duration: "5 s"', 'duration: "5 s"\n  refine: [{from: "1 s", to: "2 s", dt: "2 ms"}]',
+                     "refine", "solver.refine[0].dt", "larger than solver.dt", id="refine_dt_beyond_dt"),
+        pytest.param('duration: "5 s"', 'duration: "5 s"\n  max_iterations: 100000000', "max_iterations",
+                     "solver.max_iterations", "more than 1000 iterations", id="iteration_cap"),
+        pytest.param('od: "3.5 in"', 'od: "1e30 in"', "tool:", "string[1].tool.od",
+                     'not smaller than the hole: well.hole_diameter is "6 in" (line 5)', id="tool_od_1e30_in"),
+        pytest.param('od: "3.5 in"', 'od: "6 in"', "tool:", "string[1].tool.od", "not smaller than the hole",
+                     id="od_equals_hole"),
+        pytest.param('diameter: "0.464 in"', 'diameter: "1e-9 in"', "cable:", "string[0].cable.diameter",
+                     "thinner than any string item", id="cable_hair"),
+        pytest.param('["30 s", "-300 ft/min"]', '["30 s", "-300 ft/s"]', "velocity",
+                     "surface.motion.velocity[1][1]", "faster than any surface equipment moves: at most 5905.51 ft/min",
+                     id="surface_speed"),
+        pytest.param('velocity: [["0 s", "-300 ft/min"], ["30 s", "-300 ft/min"]]',
+                     'position: [["0 s", "0 ft"], ["1 s", "-100 ft"]]', "position",
+                     "surface.motion.position[1][1]", "a speed beyond any surface equipment", id="position_speed"),
+        pytest.param("motion:", 'rotation: {rpm: [[0, 5000]]}\n  motion:', "rotation", "surface.rotation.rpm[0][1]",
+                     "faster than any top drive turns: at most 600 RPM", id="rotary_speed"),
+        pytest.param('hole_diameter: "6 in"', 'hole_diameter: "6 in"\n  fluid_density: "12 kg/cm^3"', "fluid_density",
+                     "well.fluid_density", "denser than any well fluid: at most 25.0362 ppg (3000 kg/m^3)",
+                     id="fluid_density"),
+        pytest.param("dynamic: 0.25, static: 0.3", "dynamic: 2", "friction", "friction.dynamic",
+                     "more than any friction coefficient: at most 1.5", id="friction"),
+        pytest.param("static: 0.3", "static_factor: 7", "friction", "friction.static_factor",
+                     "makes the static friction 1.75", id="static_factor"),
+        pytest.param('weight: "770 lb"', 'weight: "1e7 lb"', "tool:", "string[1].tool.weight",
+                     "makes the tool denser than any material", id="tool_weight"),
+        pytest.param('weight: "770 lb"', 'weight: "1 lb"', "tool:", "string[1].tool.weight",
+                     "makes the tool lighter than any material", id="tool_weightless"),
+        pytest.param('stretch: "0.770 ft/kft/klb"', 'stretch: "1e-12 ft/kft/klb"', "stretch",
+                     "string[0].cable.stretch", "makes the cable's equivalent modulus", id="cable_modulus"),
+        pytest.param('id: "1.5 in"', 'id: "3.49999 in"', "tool:", "string[1].tool.id",
+                     "thinner than any tube", id="wall"),
+        pytest.param("{condition: stuck}", '{condition: spring, stiffness: "1e30 lbf/in"}', "bottom",
+                     "bottom.stiffness", "stiffer than any spring", id="spring"),
+    ],
+)  # fmt: skip
+def test_absurd_and_pathological_values_are_one_line_errors_naming_file_line_and_key(
+    old: str, new: str, at: str, path: str, message: str
+) -> None:
+    text = variant(old, new)
+    error = str(error_of(text))
+    assert "\n" not in error
+    assert error.startswith(f"scenario.yaml:{line_of(text, at)}: {path}"), error
+    assert message in error, error
+
+
+@pytest.mark.parametrize(
+    ("old", "new"),
+    [
+        pytest.param('hole_diameter: "6 in"', 'hole_diameter: "6 in"\n  fluid_density: "2999 kg/m^3"', id="mud"),
+        pytest.param("dynamic: 0.25, static: 0.3", "dynamic: 1.5", id="friction"),
+        pytest.param('["30 s", "-300 ft/min"]', '["30 s", "-30 m/s"]', id="speed"),
+        pytest.param('element_length: "50 ft"', 'element_length: "0.046 ft"\n  output_interval: "1 s"', id="nodes"),
+        pytest.param('od: "3.5 in"', 'od: "5.99 in"', id="clearance"),
+    ],
+)
+def test_values_just_inside_the_bounds_load(old: str, new: str) -> None:
+    """The bounds of athena_ros/limits.py are where they say (each neighbour above is refused)."""
+    assert isinstance(parse_scenario(variant(old, new)), Scenario)
+
+
+def test_a_profile_step_is_not_an_acceleration_error() -> None:
+    """A 10 ms ramp to pick-up speed (two_pipe_pickup_stuck_bit.yaml: 3 g) is the usual idealised step."""
+    text = variant('velocity: [["0 s", "-300 ft/min"], ["30 s", "-300 ft/min"]]',
+                   'velocity: [["0 s", "0 ft/min"], ["0.001 s", "-300 ft/min"]]')  # fmt: skip
+    assert np.array(parse_scenario(text).surface.velocity) == pytest.approx(np.array([[0, 0], [1e-3, -1.524]]))
+
+
+def test_recursive_alias_and_yaml_reader_errors_are_one_line() -> None:
+    text = variant("name: base", "name: base\nx: &a [1, *a]")
+    assert str(error_of(text)) == f"scenario.yaml:{line_of(text, '*a')}: x[1]: the alias *a refers to its own anchor"
+    text = variant("name: base", "name: ba\x07se")
+    assert str(error_of(text)) == (
+        "scenario.yaml:1: malformed YAML: special characters are not allowed (character #x7)"
+    )
+
+
+def test_an_unexpected_failure_inside_loading_is_a_scenario_error_at_the_value_read_last(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """The last resort of the loader boundary: any exception becomes a one-line ScenarioError."""
+    import athena_ros.scenario as loader
+
+    def broken(*args: object, **kwargs: object) -> None:
+        raise ZeroDivisionError("division by zero\nsecond line")
+
+    monkeypatch.setattr(loader, "_check_density", broken)
+    error = error_of(BASE)
+    assert str(error) == (
+        f"scenario.yaml:{line_of(BASE, '0.321 lb/ft')}: string[0].cable.weight: cannot read this value "
+        "(ZeroDivisionError: division by zero second line)"
+    )
+    assert isinstance(error.__cause__, ZeroDivisionError)
+
+
+def test_a_utf8_bom_and_crlf_lines_are_accepted(tmp_path: Path) -> None:
+    path = tmp_path / "bom.yaml"
+    path.write_bytes(b"\xef\xbb\xbf" + BASE.replace("\n", "\r\n").encode())
+    assert_close(dataclasses.replace(load_scenario(path), source=None, name="base"), parse_scenario(BASE))
+    assert_close(parse_scenario("\ufeff" + BASE), parse_scenario(BASE))
+
+
+def special_files(folder: Path) -> dict[str, Path]:
+    """A FIFO, a character device, a folder and a sparse 40 MiB file."""
+    os.mkfifo(folder / "fifo")
+    (folder / "folder").mkdir()
+    huge = folder / "huge"
+    with huge.open("wb") as handle:
+        handle.seek(40 * 1024 * 1024)
+        handle.write(b"\n")
+    return {
+        "a FIFO (named pipe), not a regular file": folder / "fifo",
+        "a character device, not a regular file": Path("/dev/zero"),
+        "a directory, not a regular file": folder / "folder",
+        "41,943,041 bytes, more than the": huge,
+    }
+
+
+@pytest.mark.timeout(60)
+def test_a_scenario_that_is_not_a_regular_file_is_refused_without_reading_it(tmp_path: Path) -> None:
+    for what, path in special_files(tmp_path).items():
+        with pytest.raises(ScenarioError) as caught:
+            load_scenario(path)
+        assert str(caught.value).startswith(f"{path}: cannot read the scenario file: it is {what}")
+    bad = tmp_path / "latin1.yaml"
+    bad.write_bytes(b"name: base\nwell: {shape: vertical, depth: 3000, hole_diameter: 0.2}\n# caf\xe9\n")
+    with pytest.raises(ScenarioError, match=rf"^{re.escape(str(bad))}:3: cannot read the scenario file: not UTF-8"):
+        load_scenario(bad)
+
+
+@pytest.mark.timeout(60)
+def test_a_survey_file_that_is_not_a_regular_file_is_refused_without_reading_it(tmp_path: Path) -> None:
+    text = with_well('shape: survey\nhole_diameter: "6 in"\nfile: FILE\n')
+    for what, special in special_files(tmp_path).items():
+        path = tmp_path / "job.yaml"
+        path.write_text(text.replace("FILE", str(special)))
+        with pytest.raises(ScenarioError) as caught:
+            load_scenario(path)
+        prefix = f"{path}:{line_of(text, 'file:')}: well.file: cannot read survey file '{special}': it is {what}"
+        assert str(caught.value).startswith(prefix)
+
+
+# --- survey files as engineers export them (issue 13) -------------------------------------------------
+
+#: The stations every header variant below encodes: md 0, 1000, 3000 ft at (0°, 0°), (5°, 45°), (30°, 50°).
+EXPORTED = np.array([(0.0, 0.0, 0.0), (1000 * FT, 5 * DEG, 45 * DEG), (3000 * FT, 30 * DEG, 50 * DEG)])
+
+
+@pytest.mark.parametrize(
+    "content",
+    [
+        pytest.param("MD (ft),Inc (deg),Azi (deg)\n0,0,0\n1000,5,45\n3000,30,50\n", id="MD (ft),Inc (deg),Azi (deg)"),
+        pytest.param("Depth (ft),Incl,Azim\n0,0,0\n1000,5,45\n3000,30,50\n", id="Depth,Incl,Azim"),
+        pytest.param("\ufeffMD [ft]\tInc\tAzi (grid)\tTVD [ft]\n0\t0\t0\t0\n1000\t5\t45\t999\n3000\t30\t50\t2900\n",
+                     id="bom_tabs_grid_reference"),
+        pytest.param("MD ft;Inc_deg;Azi deg\n0;0;0\n1000,0;5,0;45\n3000;30;50\n", id="semicolons_decimal_comma"),
+        pytest.param("# exported 2024-06-01\nMeasured Depth (ft), Inclination (°), Azimuth (True)\n\n"
+                     "0, 0, 0\n1000, 5, 45\n# tie-in\n3000, 30, 50\n", id="comments_and_degree_sign"),
+        pytest.param("md_m,inc_rad,azi_rad\n0,0,0\n304.8,0.08726646259971647,0.7853981633974483\n"
+                     "914.4,0.5235987755982988,0.8726646259971648\n", id="si_units_as_last_word"),
+        pytest.param("MD,Depth,Inc,Azi\n0,0,0,0\n304.8,300,5,45\n914.4,900,30,50\n", id="md_wins_over_depth"),
+    ],
+)  # fmt: skip
+def test_survey_header_variants(tmp_path: Path, content: str) -> None:
+    (tmp_path / "well.csv").write_bytes(content.encode())
+    path = tmp_path / "job.yaml"
+    path.write_text(with_well('shape: survey\ndepth: "10000 ft"\nhole_diameter: "6 in"\nfile: well.csv\n'))
+    np.testing.assert_allclose(np.array(load_scenario(path).well.stations), EXPORTED, rtol=1e-12, atol=1e-15)
+
+
+def test_survey_in_us_survey_feet(tmp_path: Path) -> None:
+    """usft is the US survey foot, 1200/3937 m (not pint's micro-"sft")."""
+    (tmp_path / "well.csv").write_text("MD (usft),Inc,Azi\n0,0,0\n3937,5,45\n")
+    path = tmp_path / "job.yaml"
+    path.write_text(with_well('shape: survey\ndepth: "10000 ft"\nhole_diameter: "6 in"\nfile: well.csv\n'))
+    assert load_scenario(path).well.stations[1][0] == pytest.approx(1200.0, rel=1e-14)
+
+
+@pytest.mark.parametrize(
+    ("content", "problem"),
+    [
+        ("MD (ft),Inc (deg),Azi (deg)\n", "well.csv:1: the header row is followed by no stations"),
+        ("# only a comment\n\n", "well.csv: empty survey file"),
+        ("Station,Dist,Angle\n1,2,3\n", "well.csv:1: header row lacks column md, inclination, azimuth "
+         "(found columns 'Station', 'Dist', 'Angle'); name them e.g. \"MD (ft), Inc (deg), Azi (deg)\""),
+        ("MD (ft),Inc (deg),TVD\n0,0,0\n", "header row lacks column azimuth (found columns 'MD (ft)', 'Inc (deg)', "
+         "'TVD')"),
+        ("MD,MD,Inc,Azi\n0,0,0,0\n", "well.csv:1: columns 'MD' and 'MD' both look like the md"),
+        ("MD (ft),Inc (furlong),Azi\n0,0,0\n", "well.csv:1: column 'Inc (furlong)': \"1 furlong\" is a length"),
+        ("MD,Inc,Azi\n0,0,0\n300,nan,0\n", "well.csv:3: inclination 'nan' is not a number"),
+        ("MD,Inc,Azi\n0,0,0\n1e400,5,0\n", "well.csv:3: md '1e400' is not a finite number"),
+        ("MD,Inc,Azi\n0,0,0\n300,180,0\n", "well.csv:3: the path turns back on itself"),
+        ("MD,Inc,Azi\n0,0,0\n300,5,400\n", "well.csv:3: azimuth must lie in [-360°, 360°]"),
+        ("MD (ft),Inc,Azi\n0,0,0\n1e6,5,0\n", "well.csv:3: station md 1e+06 ft (304800 m) is deeper than any well"),
+    ],
+)  # fmt: skip
+def test_survey_file_problems_name_the_columns_found_and_the_line(tmp_path: Path, content: str, problem: str) -> None:
+    (tmp_path / "well.csv").write_text(content)
+    path = tmp_path / "job.yaml"
+    text = with_well('shape: survey\ndepth: "10000 ft"\nhole_diameter: "6 in"\nfile: well.csv\n')
+    path.write_text(text)
+    with pytest.raises(ScenarioError) as caught:
+        load_scenario(path)
+    message = str(caught.value)
+    assert "\n" not in message
+    assert message.startswith(f"{path}:{line_of(text, 'file:')}: well.file: "), message
+    assert problem in message, message
