@@ -117,6 +117,16 @@ MIN_TIME_STEP: Final[float] = 1e-6
 #: Most Newton iterations per step (solver.max_iterations): 1000.
 MAX_ITERATIONS: Final[int] = 1000
 
+#: Most points of a surface profile (velocity, position, rpm): 10,000.  The timeline interpolates
+#: a profile every step, at a cost that grows with its points.
+MAX_PROFILE_POINTS: Final[int] = 10_000
+
+#: Most refine windows: 1,000 (each step looks up the windows that hold it).
+MAX_REFINE_WINDOWS: Final[int] = 1_000
+
+#: Most ``probes``: 1,000 (each adds seven output channels to every sample).
+MAX_PROBES: Final[int] = 1_000
+
 #: Most survey stations, read or generated (tortuosity resamples at a spacing ≤ period / 8): 200,000.
 MAX_SURVEY_STATIONS: Final[int] = 200_000
 

@@ -78,7 +78,8 @@ those of real materials, depths beyond any well.  So are runs that would
 take absurd memory or time: more than 200,000 nodes, 1e8 steps or 5e7 kept
 values, a dt below 1 µs, longer than the duration or than the output
 interval, more than 1000 iterations a step, more than 200,000 survey
-stations (tortuosity resamples at period / 8).
+stations (tortuosity resamples at period / 8), 10,000 profile points, 1,000
+refine windows or 1,000 probes.
 
 **The file itself**: a regular file of at most 4 MiB (a survey file 32 MiB),
 UTF-8 with or without a BOM.  Devices, FIFOs and folders are refused from
@@ -1054,7 +1055,10 @@ def _profile(value: _Value, read: Callable[[_Value], float]) -> tuple[Profile, t
     """``[[t, y], ...]`` with strictly increasing t (s) and y read by ``read``, and the y nodes."""
     points: list[tuple[float, float]] = []
     nodes: list[_Value] = []
-    for item in value.sequence(min_items=1):
+    items = value.sequence(min_items=1)
+    if len(items) > limits.MAX_PROFILE_POINTS:
+        raise value.error(f"{len(items):,} points, more than {limits.MAX_PROFILE_POINTS:,}", at_key=True)
+    for item in items:
         pair = item.sequence()
         if len(pair) != 2:
             raise item.error(f"expected a [time, value] pair, got {len(pair)} values")
@@ -1280,7 +1284,10 @@ def _check_steps(
 
 def _refine(value: _Value, duration: float, *, dt: float) -> tuple[RefineWindow, ...]:
     windows: list[RefineWindow] = []
-    for item in value.sequence():
+    items = value.sequence()
+    if len(items) > limits.MAX_REFINE_WINDOWS:
+        raise value.error(f"{len(items):,} refine windows, more than {limits.MAX_REFINE_WINDOWS:,}", at_key=True)
+    for item in items:
         window = item.mapping({"from", "to", "dt"})
         start_value, end_value = window.require("from"), window.require("to")
         start = _non_negative(start_value, Dimension.TIME)
@@ -1301,7 +1308,10 @@ def _refine(value: _Value, duration: float, *, dt: float) -> tuple[RefineWindow,
 
 def _probes(value: _Value, string_length: float) -> tuple[tuple[Probe, _Value], ...]:
     probes = []
-    for item in value.sequence():
+    items = value.sequence()
+    if len(items) > limits.MAX_PROBES:
+        raise value.error(f"{len(items):,} probes, more than {limits.MAX_PROBES:,}", at_key=True)
+    for item in items:
         probe = item.mapping({"name", "md"})
         name = _name(probe.require("name"))
         md_value = probe.require("md")

@@ -182,17 +182,18 @@ def _parse_unit_expression(text: str, *, shown: str, where: str, dimension: Dime
     """The pint quantity of a unit expression (``"ft/kft/klb"``), 1 for an empty one."""
     if not text:
         return ureg.Quantity(1.0, SLOTS[dimension].bare_unit or SLOTS[dimension].si)
+    unit_shown = repr(text) if len(text) <= _SHOWN_CHARS else repr(text[: _SHOWN_CHARS - 1] + "…")
     bare = _NAME_DIGITS.sub("", _LEADING_ONE.sub("", _POWER.sub("", text)))
     too_long = len(text) > _MAX_UNIT_CHARS
     if too_long or not _UNIT_CHARS.fullmatch(text) or any(character.isdigit() for character in bare):
-        message = f"{where}: {shown} has an unknown unit {text!r} {_example(dimension)}"
+        message = f"{where}: {shown} has an unknown unit {unit_shown} {_example(dimension)}"
         raise UnitError(message)
     try:
         parsed = ureg.parse_expression(_HYPHEN_PRODUCT.sub("*", text))
     # pint's expression parser raises a zoo of types (PintError, TokenError,
     # AssertionError, ZeroDivisionError, ...) for garbage; all mean "not a unit".
     except Exception as error:
-        message = f"{where}: {shown} has an unknown unit {text!r} {_example(dimension)}"
+        message = f"{where}: {shown} has an unknown unit {unit_shown} {_example(dimension)}"
         raise UnitError(message) from error
     if not isinstance(parsed, pint.Quantity):  # a plain number
         parsed = ureg.Quantity(float(parsed), "")

@@ -751,6 +751,15 @@ ALIAS_BOMB = "".join(f"x{k}: &a{k} [{', '.join([f'*a{k - 1}'] * 10)}]\n" for k i
                      "thinner than any tube", id="wall"),
         pytest.param("{condition: stuck}", '{condition: spring, stiffness: "1e30 lbf/in"}', "bottom",
                      "bottom.stiffness", "stiffer than any spring", id="spring"),
+        pytest.param('velocity: [["0 s", "-300 ft/min"], ["30 s", "-300 ft/min"]]',
+                     "velocity: [" + ", ".join(f"[{t}, -1]" for t in range(10001)) + "]", "velocity",
+                     "surface.motion.velocity", "10,001 points, more than 10,000", id="profile_points"),
+        pytest.param('duration: "5 s"', 'duration: "5 s"\n  refine: [' + ", ".join(
+                     f'{{from: {t / 1000}, to: {(t + 0.5) / 1000}, dt: 1e-4}}' for t in range(1001)) + "]",
+                     "refine", "solver.refine", "1,001 refine windows, more than 1,000", id="refine_windows"),
+        pytest.param('  - {name: midpoint, md: "4500 ft"}', "\n".join(
+                     f"  - {{name: p{k}, md: {k}}}" for k in range(1001)), "probes:", "probes",
+                     "1,001 probes, more than 1,000", id="probes"),
     ],
 )  # fmt: skip
 def test_absurd_and_pathological_values_are_one_line_errors_naming_file_line_and_key(

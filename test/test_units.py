@@ -162,6 +162,8 @@ def test_each_mismatch_says_what_the_value_is(text: str, dimension: Dimension, w
         (None, "None is not a quantity"),
         (True, "True is not a quantity"),
         ([1, 2], "[1, 2] is not a quantity"),
+        pytest.param(10**400, "1" + "0" * 38 + "… is too large a number", id="int_beyond_float"),
+        pytest.param("1 " + "m*" * 40 + "m", '"1 ' + "m*" * 22 + "m…\" has an unknown unit 'm*m*", id="long_unit"),
     ],
 )
 def test_garbage_raises_unit_error_naming_the_value(value: object, shown: str) -> None:
@@ -179,6 +181,12 @@ def test_every_slot_reads_its_oilfield_and_si_units_alike(dimension: Dimension) 
     assert in_si == pytest.approx(in_oilfield, rel=1e-12)
     assert in_oilfield != slot.example or dimension is Dimension.STRETCH  # a real conversion happened
     assert set(SLOTS) == set(Dimension)
+
+
+def test_us_survey_foot() -> None:
+    """usft, as survey exports write it, is the US survey foot 1200/3937 m (pint alone: a micro-sft)."""
+    assert parse_quantity("3937 usft", Dimension.LENGTH, where="md") == pytest.approx(1200.0, rel=1e-15)
+    assert parse_quantity("1 ft", Dimension.LENGTH, where="md") == pytest.approx(0.3048, rel=1e-15)
 
 
 def test_format_quantity_gives_oilfield_and_si() -> None:
