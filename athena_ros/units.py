@@ -343,3 +343,55 @@ _Value = TypeVar("_Value", float, npt.NDArray[np.float64])
 def from_si(x: _Value, quantity: Quantity, system: UnitSystem) -> _Value:
     """``x`` (SI; rad/s for a rotary speed) in the output unit of ``system``: factor · x."""
     return x * OUTPUT_UNITS[system][quantity].factor
+
+
+# --- display units (plots, summaries, terminal lines) -----------------------------------------------
+
+
+class DisplayUnit(NamedTuple):
+    """A unit engineers read: ``label`` for axes and printed lines, ``suffix`` for JSON keys,
+    ``factor`` = display units per SI unit (docs/outputs.md "Units")."""
+
+    label: str
+    suffix: str
+    factor: float
+
+
+#: (label, key suffix, pint unit): hook load and tension in klbf and speeds in ft/min in oilfield units;
+#: kN, kN·m and m/s in SI.  CSV columns keep :data:`OUTPUT_UNITS` (scenario.md's suffixes).
+_DISPLAY_UNIT_NAMES: Final[Mapping[UnitSystem, Mapping[Quantity, tuple[str, str, str]]]] = MappingProxyType(
+    {
+        UnitSystem.SI: {
+            Quantity.FORCE: ("kN", "kN", "kN"),
+            Quantity.TORQUE: ("kN·m", "kNm", "kN*m"),
+            Quantity.LENGTH: ("m", "m", "m"),
+            Quantity.VELOCITY: ("m/s", "mps", "m/s"),
+            Quantity.ROTARY_SPEED: ("RPM", "rpm", "rpm"),
+        },
+        UnitSystem.OILFIELD: {
+            Quantity.FORCE: ("klbf", "klbf", "klbf"),
+            Quantity.TORQUE: ("ft·lbf", "ftlbf", "ft*lbf"),
+            Quantity.LENGTH: ("ft", "ft", "ft"),
+            Quantity.VELOCITY: ("ft/min", "ftpmin", "ft/min"),
+            Quantity.ROTARY_SPEED: ("RPM", "rpm", "rpm"),
+        },
+    }
+)
+
+#: ``DISPLAY_UNITS[system][quantity]``: label, key suffix and factor from SI, computed by pint.
+DISPLAY_UNITS: Final[Mapping[UnitSystem, Mapping[Quantity, DisplayUnit]]] = MappingProxyType(
+    {
+        system: MappingProxyType(
+            {
+                quantity: DisplayUnit(label, suffix, _output_unit(quantity, suffix, unit).factor)
+                for quantity, (label, suffix, unit) in names.items()
+            }
+        )
+        for system, names in _DISPLAY_UNIT_NAMES.items()
+    }
+)
+
+
+def to_display(x: _Value, quantity: Quantity, system: UnitSystem) -> _Value:
+    """``x`` (SI; rad/s for a rotary speed) in the display unit of ``system``: factor · x."""
+    return x * DISPLAY_UNITS[system][quantity].factor
