@@ -14,7 +14,7 @@ jar/accelerator loads and applied torques.
 Each step iterates (model.md §3): solve axial and torsional → recompute
 tension, wall contact force and friction → check the discrete modes (jar and
 accelerator modes, a sliding node that would reverse within the step sticks,
-a stuck node whose hold reaction exceeds μ_s·N slips, the top-drive torque
+a run of stuck nodes whose summed hold reaction exceeds μ_s·ΣN slips, the top-drive torque
 limit, a ``stuck_until`` bottom breaking free) → solve again, until the
 displacement change is below the tolerance and no mode changed.  The
 iteration count is reported; hitting the cap flags non-convergence.
@@ -53,6 +53,36 @@ reaction that broke it free); the split between axial force and torque is
 the step and sticking a node that would reverse makes the law free of
 chatter.  Without a static coefficient (``friction.static`` omitted) the
 threshold to slip is μ_d·N: plain Coulomb friction with no stick-slip jump.
+A node touches the wall when N exceeds :attr:`Engine.contact_floor` (a
+numerical zero, 1e-9 of the heaviest node's weight).
+
+Breakaway is tested on stuck runs, not nodes (model.md §4 "Mesh independence").
+A stuck node is held by a hold spring, a numerical device 1e6 times stiffer
+than any element.  Between stuck nodes nothing moves, so the elements of a
+stuck stretch keep the forces they had when it stuck and any new load lands on
+the hold spring of the first stuck node it reaches: the static friction of a
+stuck stretch is statically indeterminate, and the hold springs resolve it in
+the worst way, all on one node.  Tested node by node, a stiff BHA then peels
+off one node at a time at μ_s·N_i above its dynamic drag, and its breakaway
+falls towards μ_d·ΣN·r as the elements shrink.  Physically the load spreads
+along the stretch over the load-transfer length ``ℓ ≈ sqrt(EA·δ/(μ_s·n))`` set
+by the contacts' tangential compliance (δ the presliding displacement, n the
+normal force per length); a stretch shorter than ℓ (a BHA, a tool string)
+mobilises its contacts together and breaks away as one body at μ_s·ΣN.  The
+soft-string model does not resolve δ, so it takes this rigid-body limit for
+every run of consecutive stuck nodes the string holds together
+(:meth:`Engine._slipping_runs`): the run slips when the resultant of its summed
+hold reactions exceeds its summed capacity, and all its nodes slide against
+it.  The step's own solve then sorts out what moves with the load: a stiff run
+moves as one (its elements carry the load on within the step), while the far
+nodes of a flexible run, which feel only their own friction, reverse and stick
+again at once (the rule above), so a released cable still peels from its
+loaded end.  What the run test adds for a long flexible stretch is that, until
+its summed capacity is reached, it holds a load at its end that its first
+nodes could not hold alone: the rigid-body limit, an upper bound on the static
+hold of a stretch much longer than ℓ (docs/physics-notes.md, working tension
+down).  test_breakaway.py checks breakaway, stick-slip period and peak speed
+against the torsional pendulum at 100, 50 and 25 ft elements.
 """
 
 from __future__ import annotations
@@ -275,6 +305,9 @@ class Engine:
         self.mu_static = (friction.static if friction.static is not None else friction.dynamic) if friction else 0.0
         self.sticking_velocity = friction.sticking_velocity if friction else 0.0
         self.friction_on = friction is not None and self.mu_dynamic > 0.0
+        #: A node touches the wall (and can stick) when its normal force exceeds this numerical zero, N:
+        #: round-off of T·Δt̂ on a straight hole or of a weightless piece must not make a contact.
+        self.contact_floor = 1e-9 * max(float(np.max(np.abs(mesh.node_buoyed_weight))), 1e-300)
         self.stick_slip = friction is not None and friction.static is not None
 
         self.jar = self._jar_model()
@@ -301,10 +334,6 @@ class Engine:
     @property
     def time(self) -> float:
         return self.state.time
-
-    @property
-    def node_md(self) -> FloatArray:
-        return self.mesh.node_md
 
     def _jar_model(self) -> JarModel | None:
         e = self.mesh.jar_element
@@ -392,7 +421,7 @@ class Engine:
         u = u0[None, :] - history * velocity
         theta = theta0[None, :] - history * turning
         friction_possible = self.friction_on and not steady
-        stuck = (normal > 0.0) & friction_possible
+        stuck = (normal > self.contact_floor) & friction_possible
         stuck[0] = False
         condition = scenario.bottom.condition
         bottom_axial = float(u0[-1]) if condition in (BottomCondition.STUCK, BottomCondition.STUCK_UNTIL) else None
@@ -553,6 +582,61 @@ class Engine:
         for element, _, (k_mode, r0) in self._special_modes(jar, accel_mode):
             tension[element] = k_mode * (u[element + 1] - u[element]) + r0
         return tension
+
+    def _slipping_runs(
+        self,
+        candidates: BoolArray,
+        h_ax: FloatArray,
+        h_rot: FloatArray,
+        normal: FloatArray,
+        jar: JarCondition,
+        accel_mode: int,
+    ) -> tuple[BoolArray, FloatArray]:
+        """The stuck nodes that slip, and the direction they slide in (model.md §4, "Mesh independence").
+
+        A run is a maximal set of consecutive stuck nodes (``candidates``) that
+        the string holds together: every element between them, except a jar in
+        free travel or an accelerator on its spring.  The run is loaded by the
+        sums of its hold reactions, ``F = Σ F_ax,i`` and ``T = Σ T_i``, and
+        holds them by static friction ``μ_s·N_i`` at each node, at its contact
+        radius r_i.  As one body it slips when
+
+            sqrt(F² + (T/r̄)²) > μ_s·Σ N_i,    r̄ = Σ N_i·r_i / Σ N_i,
+
+        which is ``F > μ_s·ΣN`` axially, ``T > μ_s·Σ N_i·r_i`` in rotation, and
+        exact for a run of one radius (a node alone: the test of model.md §4).
+        Its nodes then slide against the resultant, node i in the direction
+        ``−(F, T·r_i/r̄²)`` (normalised): the sliding of a rigid body (see the
+        module docstring for why runs, not nodes).
+        """
+        joined = candidates[:-1] & candidates[1:]
+        if self.jar is not None and jar.state is not JarState.NONE and jar.state is not JarState.LATCHED and jar.free:
+            joined[self.jar.element] = False
+        if self.accelerator_model is not None and accel_mode == 1:
+            joined[self.accelerator_model.element] = False
+        start = candidates.copy()
+        start[1:] &= ~joined
+        label = np.cumsum(start) * candidates
+        size = int(label.max()) + 1
+        radius = self.mesh.node_radius
+        force = np.bincount(label, weights=h_ax, minlength=size)
+        torque = np.bincount(label, weights=h_rot, minlength=size)
+        total_normal = np.bincount(label, weights=normal, minlength=size)
+        moment = np.bincount(label, weights=normal * radius, minlength=size)
+        r_mean = np.divide(moment, total_normal, out=np.zeros(size), where=total_normal > 0)
+        r_mean = np.where(r_mean > 0.0, r_mean, np.bincount(label, weights=radius, minlength=size)
+                          / np.maximum(np.bincount(label, minlength=size), 1))
+        tangential = np.divide(torque, r_mean, out=np.zeros(size), where=r_mean > 0)
+        load = np.hypot(force, tangential)
+        slips = load > self.mu_static * total_normal
+        slips[0] = False
+        # Node i of a sliding run: −(F, T·r_i/r̄²), normalised.
+        axial = -force[label]
+        tan = -np.divide(tangential[label] * radius, r_mean[label], out=np.zeros_like(radius), where=r_mean[label] > 0)
+        norm = np.hypot(axial, tan)
+        safe = np.where(norm > 0.0, norm, 1.0)
+        slide = np.stack([axial / safe, tan / safe], axis=1)
+        return slips[label], slide
 
     # ------------------------------------------------------------------ the step
 
@@ -746,7 +830,7 @@ class Engine:
                 v = (u - u1) / dt
                 vt = (theta - th1) / dt * radius * active
                 along = v * direction[:, 0] + vt * direction[:, 1]
-                reversed_ = sliding & (along < 0.0) & (normal > 0.0) & (np.abs(direction).sum(axis=1) > 0)
+                reversed_ = sliding & (along < 0.0) & (normal > self.contact_floor) & (np.abs(direction).sum(axis=1) > 0)
                 reversed_[0] = False
                 if np.any(reversed_):
                     stuck |= reversed_
@@ -754,18 +838,15 @@ class Engine:
                     stick_u = np.where(reversed_, u1, stick_u)
                     stick_theta = np.where(reversed_, th1, stick_theta)
                     changed = True
-                if np.any(stuck & ~stuck_now):
+                candidates = stuck & ~stuck_now
+                candidates[0] = False
+                if np.any(candidates):
                     h_ax = self.hold_axial * (stick_u - u)
                     h_rot = self.hold_torsion * (stick_theta - theta) * active
-                    h_tan = np.divide(h_rot, radius, out=np.zeros_like(h_rot), where=radius > 0)
-                    load = np.hypot(h_ax, h_tan)
-                    slip = stuck & ~stuck_now & (load > self.mu_static * normal)
-                    slip[0] = False
+                    slip, slide = self._slipping_runs(candidates, h_ax, h_rot, normal, jar, accel)
                     if np.any(slip):
                         stuck &= ~slip
-                        safe = np.where(load > 0, load, 1.0)
-                        direction[slip, 0] = -h_ax[slip] / safe[slip]
-                        direction[slip, 1] = -h_tan[slip] / safe[slip]
+                        direction[slip] = slide[slip]
                         changed = True
             if not changed and (change < tol or self.linear):
                 converged = True
@@ -818,7 +899,7 @@ class Engine:
             direction[moving, 0] = v[moving] / speed[moving]
             direction[moving, 1] = vt[moving] / speed[moving]
             if self.sticking_velocity > 0:
-                sticks = ~stuck & (speed < self.sticking_velocity) & (normal > 0.0)
+                sticks = ~stuck & (speed < self.sticking_velocity) & (normal > self.contact_floor)
                 sticks[0] = False
                 stuck |= sticks
                 stick_u = np.where(sticks, u, stick_u)
