@@ -1,9 +1,18 @@
 """rosbag2 MCAP bags of the twin's topics, written and read without rclpy.
 
 A bag is a directory with ``metadata.yaml`` (rosbag2 format version 9) and
-one ``.mcap`` file: profile ``ros2``, schemas ``ros2msg`` (the concatenated
-message definitions rosbag2 writes), messages ``cdr``, zstd-compressed
-chunks.  ``rosbags``, ``mcap`` + ``mcap-ros2-support`` and ``ros2 bag`` read it.
+one ``.mcap`` file, or several (``NAME_0.mcap``, ``NAME_1.mcap``, … when
+:class:`BagWriter` splits a long recording by size or duration, as rosbag2
+does): profile ``ros2``, schemas ``ros2msg`` (the concatenated message
+definitions rosbag2 writes), messages ``cdr``, zstd-compressed chunks.
+``rosbags``, ``mcap`` + ``mcap-ros2-support`` and ``ros2 bag`` read it.
+Every file carries the :class:`ScenarioRecord` of the run (MCAP metadata
+``athena.scenario``) where the writer was given one.
+
+Reading in bounded memory.  :func:`iter_bag` (:class:`BagStream`) yields a
+bag's messages in log-time order chunk by chunk, whatever the bag's length;
+:func:`read_bag` / :func:`scan_bag` return the same messages as a list (for
+small bags and tests).
 
 Crash safety.  :class:`BagWriter` commits the open chunk every
 ``flush_interval`` seconds of wall time (1 s) and whenever it reaches
@@ -29,11 +38,14 @@ typestore classes (ROS 2 Jazzy definitions).
 
 from __future__ import annotations
 
+import heapq
 import math
 import os
 import struct
 import time
 import warnings
+from array import array
+from collections import deque
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -45,7 +57,9 @@ import yaml
 import zstandard
 from mcap.data_stream import RecordBuilder
 from mcap.exceptions import McapError
+from mcap.reader import SeekingReader
 from mcap.records import Channel, Chunk, DataEnd, Footer, Message, Schema
+from mcap.records import Metadata as McapMetadata
 from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import MCAP0_MAGIC, CompressionType
 from mcap.writer import Writer as McapWriter
@@ -64,12 +78,18 @@ if TYPE_CHECKING:
     from athena_ros.simulate import SimulationResult
 
 __all__ = [
+    "SCENARIO_RECORD",
     "BagMessage",
     "BagScan",
+    "BagStream",
     "BagTruncatedWarning",
     "BagWriter",
     "DiagnosticEntry",
+    "ScenarioRecord",
     "bag_files",
+    "bag_topics",
+    "iter_bag",
+    "recorded_scenario",
     "clock",
     "diagnostic_array",
     "float64",
@@ -196,6 +216,8 @@ class _Topic:
     encoding: str = "cdr"
     count: int = 0  # messages written (accepted)
     committed: int = 0  # of them, in the file (what metadata.yaml counts)
+    schema_encoding: str = ""
+    schema: bytes | None = None  # registered again in every file of a split bag
 
 
 #: libyaml's safe dumper where PyYAML has it (metadata.yaml is rewritten at commits: ~20× faster).
@@ -262,6 +284,63 @@ def _pwrite_all(fd: int, data: bytes, offset: int) -> None:
         offset += written
 
 
+@dataclass(frozen=True)
+class ScenarioRecord:
+    """The scenario a bag was recorded with: its YAML ``text`` and the ``path`` it was read from.
+
+    Written into every MCAP file of a bag as the metadata record
+    :data:`SCENARIO_RECORD` (keys ``path`` and ``text``), so that ``athena
+    replay BAG`` can rebuild the same well and string without ``--scenario``
+    (:func:`recorded_scenario`).  A survey ``file:`` in it is looked up beside
+    ``path``, as when the file itself is loaded.
+    """
+
+    path: str
+    text: str
+
+    @classmethod
+    def read(cls, path: str | os.PathLike[str]) -> ScenarioRecord:
+        """The record of the scenario file at ``path`` (its absolute path and its text)."""
+        file = Path(path)
+        try:
+            text = file.read_text(encoding="utf-8-sig")
+        except (OSError, UnicodeDecodeError) as err:
+            msg = f"cannot record the scenario {file}: {err}"
+            raise BagError(msg) from err
+        return cls(os.path.abspath(file), text)
+
+    def as_metadata(self) -> dict[str, str]:
+        return {"path": self.path, "text": self.text}
+
+
+#: Name of the MCAP metadata record that holds the :class:`ScenarioRecord` of a bag.
+SCENARIO_RECORD = "athena.scenario"
+#: Smallest ``max_bag_size`` (bytes) accepted: a smaller one would split at every commit.
+MIN_SPLIT_SIZE = 16 * 1024
+#: Smallest ``max_bag_duration`` (s) accepted (rosbag2 counts whole seconds).
+MIN_SPLIT_DURATION = 1.0
+
+
+@dataclass
+class _FileInfo:
+    """One MCAP file of a bag: its name and what it holds (metadata.yaml ``files``)."""
+
+    name: str
+    start_ns: int | None = None
+    end_ns: int | None = None
+    count: int = 0
+
+    def as_metadata(self) -> dict[str, Any]:
+        start = self.start_ns or 0
+        duration = (self.end_ns - start) if self.end_ns is not None else 0
+        return {
+            "path": self.name,
+            "starting_time": {"nanoseconds_since_epoch": start},
+            "duration": {"nanoseconds": duration},
+            "message_count": self.count,
+        }
+
+
 class BagWriter:
     """Write a rosbag2 MCAP directory; a context manager that closes (finalizes) on exit.
 
@@ -269,9 +348,24 @@ class BagWriter:
     ...     bag.add_topic("/downhole/tension", "std_msgs/msg/Float64")
     ...     bag.write("/downhole/tension", 1_000_000, float64(1234.5))
 
-    ``path`` must not exist.  The MCAP file is ``NAME_0.mcap`` (``NAME`` the
-    folder's name, or ``file_stem`` where the folder is a staging folder that
-    will be renamed).
+    ``path`` must not exist.  The MCAP files are ``NAME_0.mcap``,
+    ``NAME_1.mcap``, … (``NAME`` the folder's name, or ``file_stem`` where the
+    folder is a staging folder that will be renamed).
+
+    Splitting (long jobs), as ``ros2 bag record --max-bag-size / --max-bag-duration``
+    does: with ``max_bag_size`` (bytes, at least :data:`MIN_SPLIT_SIZE`) or
+    ``max_bag_duration`` (s of log time, at least :data:`MIN_SPLIT_DURATION`)
+    set (0 = no limit), the file in progress is finished (summary, fsync) and
+    the next one started before the first message that would take it to the
+    size (the file so far plus the open chunk, uncompressed, plus the message)
+    or whose log time is ``max_bag_duration`` or more after the file's first
+    message.  Every file is a complete MCAP file with every topic's schema
+    and channel and the bag's :class:`ScenarioRecord`; ``metadata.yaml``
+    lists them all in ``relative_file_paths`` and ``files`` (each with its
+    own start, duration and message count).  A file may pass
+    ``max_bag_size`` by one message and its summary (a few KiB); the chunk
+    size is capped at a quarter of ``max_bag_size`` so that the estimate
+    stays close.
 
     Flush policy (crash safety).  Written messages wait in memory and are
     *committed* (closed into a chunk and written to the file) when
@@ -289,7 +383,8 @@ class BagWriter:
     ``pwrite`` itself leaves a file without its end; :func:`read_bag` reads
     that up to its last complete chunk and ``athena bag repair`` rewrites
     it).  The clean close writes the full summary (schemas, channels,
-    statistics, chunk and metadata indexes) and fsyncs the file.
+    statistics, chunk and metadata indexes) and fsyncs the file.  A new
+    file of a split bag is listed in ``metadata.yaml`` as soon as it exists.
 
     Order.  A file without an index is read in file order, and rosbags
     refuses one whose messages are not in log-time order.  The live node's
@@ -319,19 +414,38 @@ class BagWriter:
         custom_data: Mapping[str, str] | None = None,
         file_stem: str | None = None,
         reorder_window: float = 1.0,
+        max_bag_size: int = 0,
+        max_bag_duration: float = 0.0,
+        scenario: ScenarioRecord | None = None,
     ) -> None:
         self.path = Path(path)
+        if isinstance(max_bag_size, bool) or not isinstance(max_bag_size, int) or not (
+            max_bag_size == 0 or max_bag_size >= MIN_SPLIT_SIZE
+        ):
+            msg = (f"max_bag_size {max_bag_size!r}: give 0 (no split) or at least {MIN_SPLIT_SIZE} bytes "
+                   f"({MIN_SPLIT_SIZE // 1024} KiB)")
+            raise BagError(msg)
+        if not (math.isfinite(max_bag_duration) and (max_bag_duration == 0.0 or max_bag_duration >= MIN_SPLIT_DURATION)):
+            msg = f"max_bag_duration {max_bag_duration!r}: give 0 (no split) or at least {MIN_SPLIT_DURATION:g} s"
+            raise BagError(msg)
+        self.max_bag_size = max_bag_size
+        self.max_bag_duration_ns = round(max_bag_duration * NS)
         self.flush_interval = flush_interval
-        self.chunk_size = chunk_size
+        self.chunk_size = min(chunk_size, max_bag_size // 4) if max_bag_size else chunk_size
         self.reorder_window_ns = max(0, round(reorder_window * NS))
         self.compression = CompressionType.ZSTD if compression else CompressionType.NONE
         self.custom_data = dict(custom_data or {})
-        self.mcap_path = self.path / f"{file_stem or self.path.name}_0.mcap"
+        self.scenario = scenario
+        self._stem = file_stem or self.path.name
+        self.mcap_path = self._file_path(0)
+        self._closed_files: list[_FileInfo] = []
+        self._file = _FileInfo(self.mcap_path.name)
         self._topics: dict[str, _Topic] = {}
         self._schemas: dict[tuple[str, str, bytes], int] = {}
         self._writer: McapWriter | None = None
         self._stream = _PendingStream()
         self._fd: int | None = None
+        self._open_chunk_bytes = 0  # message bytes in the mcap writer's open chunk (size estimate)
         self._start_ns: int | None = None
         self._end_ns: int | None = None
         self._last_flush = time.monotonic()
@@ -346,6 +460,14 @@ class BagWriter:
         self.in_order = True
         self.commits = 0
 
+    def _file_path(self, index: int) -> Path:
+        return self.path / f"{self._stem}_{index}.mcap"
+
+    @property
+    def files(self) -> list[Path]:
+        """The bag's MCAP files so far, in order (the last one is being written while open)."""
+        return [self.path / f.name for f in self._closed_files] + ([self.mcap_path] if self._writer else [])
+
     # -- lifecycle
     def open(self) -> BagWriter:
         if os.path.lexists(self.path):
@@ -353,40 +475,79 @@ class BagWriter:
             raise BagError(msg)
         try:
             self.path.mkdir(parents=True)
-            self._fd = os.open(self.mcap_path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0), 0o644)
         except OSError as err:
             msg = f"cannot create bag {self.path}: {err.strerror}"
             raise BagError(msg) from err
-        self._writer = McapWriter(self._stream, chunk_size=self.chunk_size, compression=self.compression)  # type: ignore[arg-type]
-        self._writer.start(profile="ros2", library="athena_ros")
+        self._open_file(0)
+        return self
+
+    def _open_file(self, index: int) -> None:
+        """Create ``NAME_<index>.mcap``: header, the scenario record, every topic's schema and channel."""
+        path = self._file_path(index)
+        try:
+            fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0), 0o644)
+        except OSError as err:
+            self._failed = True
+            msg = f"cannot create bag file {path}: {err.strerror}"
+            raise BagError(msg) from err
+        self._fd = fd
+        self.mcap_path = path
+        self._file = _FileInfo(path.name)
+        self._stream = _PendingStream()
+        self._schemas = {}
+        self._open_chunk_bytes = 0
+        writer = McapWriter(self._stream, chunk_size=self.chunk_size, compression=self.compression)  # type: ignore[arg-type]
+        writer.start(profile="ros2", library="athena_ros")
+        if self.scenario is not None:
+            writer.add_metadata(SCENARIO_RECORD, self.scenario.as_metadata())
+        self._writer = writer
+        for topic in self._topics.values():
+            topic.channel_id = self._register(writer, topic)
         self._commit()
         self._write_metadata()
         self._last_flush = time.monotonic()
-        return self
+
+    def _finish_file(self) -> None:
+        """Close the file in progress: the rest of its chunk, the ``rosbag2`` metadata record, the summary, fsync."""
+        writer, fd = self._writer, self._fd
+        assert writer is not None and fd is not None
+        self._writer, self._fd = None, None
+        try:
+            serialized = yaml.safe_dump(self._metadata(current=self._file)["rosbag2_bagfile_information"])
+            writer.add_metadata("rosbag2", {"serialized_metadata": serialized})
+            writer.finish()
+            self._commit(final=True, fd=fd)
+            try:
+                os.fsync(fd)
+            except OSError as err:
+                self._raise_write_error(err)
+        finally:
+            os.close(fd)
+        self._closed_files.append(self._file)
+
+    def _split(self) -> None:
+        """Finish the file in progress and go on in the next one (the class docstring)."""
+        self._finish_file()
+        self._open_file(len(self._closed_files))
 
     def close(self) -> None:
         """Finish the MCAP file (summary, footer), fsync it and write the final ``metadata.yaml``."""
         if self._writer is None:
             return
-        writer, self._writer = self._writer, None
-        fd, self._fd = self._fd, None
-        try:
-            if self._failed:
-                return  # a commit failed (disk full): the file holds the last good commit; don't write over it
-            self._feed(everything=True, writer=writer)
-            serialized = yaml.safe_dump(self._metadata()["rosbag2_bagfile_information"])
-            writer.add_metadata("rosbag2", {"serialized_metadata": serialized})
-            writer.finish()
-            self._commit(final=True, fd=fd)
-            try:
-                if fd is not None:
-                    os.fsync(fd)
-            except OSError as err:
-                self._raise_write_error(err)
-            self._write_metadata()
-        finally:
+        if self._failed:  # a commit failed (disk full): the file holds the last good commit; don't write over it
+            fd, self._writer, self._fd = self._fd, None, None
             if fd is not None:
                 os.close(fd)
+            return
+        try:
+            self._feed(everything=True)
+        except BaseException:
+            fd, self._writer, self._fd = self._fd, None, None
+            if fd is not None:
+                os.close(fd)
+            raise
+        self._finish_file()
+        self._write_metadata()
 
     def __enter__(self) -> BagWriter:
         return self.open()
@@ -435,19 +596,25 @@ class BagWriter:
                 msg = f"topic {name} is already in {self.path} as {self._topics[name].msgtype}, not {msgtype}"
                 raise BagError(msg)
             return
+        topic = _Topic(name, msgtype, 0, qos_profiles, type_hash, message_encoding, schema_encoding=schema_encoding,
+                       schema=None if schema is None else bytes(schema))
+        topic.channel_id = self._register(writer, topic)
+        self._topics[name] = topic
+
+    def _register(self, writer: McapWriter, topic: _Topic) -> int:
+        """The topic's schema (once per file) and channel in the file in progress; its channel id there."""
         schema_id = 0
-        if schema is not None:
-            key = (msgtype, schema_encoding, bytes(schema))
+        if topic.schema is not None:
+            key = (topic.msgtype, topic.schema_encoding, topic.schema)
             if key not in self._schemas:
-                self._schemas[key] = writer.register_schema(msgtype, schema_encoding, bytes(schema))
+                self._schemas[key] = writer.register_schema(topic.msgtype, topic.schema_encoding, topic.schema)
             schema_id = self._schemas[key]
-        channel_id = writer.register_channel(
-            name,
-            message_encoding,
+        return writer.register_channel(
+            topic.name,
+            topic.encoding,
             schema_id,
-            {"offered_qos_profiles": yaml.safe_dump(qos_profiles, sort_keys=False).strip()},
+            {"offered_qos_profiles": yaml.safe_dump(topic.qos, sort_keys=False).strip()},
         )
-        self._topics[name] = _Topic(name, msgtype, channel_id, qos_profiles, type_hash, message_encoding)
 
     def add_topics(self, specs: Iterable[TopicSpec]) -> None:
         for spec in specs:
@@ -463,7 +630,7 @@ class BagWriter:
 
     def write_raw(self, topic: str, timestamp_ns: int, data: bytes, *, publish_time_ns: int | None = None) -> None:
         """Write an already CDR-serialized message (e.g. from an rclpy raw subscription)."""
-        writer = self._require_open()
+        self._require_open()
         entry = self._topics.get(topic)
         if entry is None:
             msg = f"topic {topic} was not added to {self.path}"
@@ -480,29 +647,44 @@ class BagWriter:
         entry.count += 1
         self._newest_ns = stamp if self._newest_ns is None else max(self._newest_ns, stamp)
         if self._new_bytes >= self.chunk_size or time.monotonic() - self._last_flush >= self.flush_interval:
-            self._feed(everything=self._pending_bytes >= max(8 * self.chunk_size, _WAITING_LIMIT), writer=writer)
-            writer.flush()
-            self._commit()
-            self._write_metadata()
-            self._last_flush = time.monotonic()
+            self._commit_waiting(everything=self._pending_bytes >= max(8 * self.chunk_size, _WAITING_LIMIT))
 
     def add_attachment(self, name: str, media_type: str, data: bytes, *, log_time_ns: int, create_time_ns: int) -> None:
         """An MCAP attachment (committed with the next chunk)."""
         self._require_open().add_attachment(create_time_ns, log_time_ns, name, media_type, data)
 
+    def add_metadata(self, name: str, data: Mapping[str, str]) -> None:
+        """An MCAP metadata record in the file in progress (committed with the next chunk)."""
+        self._require_open().add_metadata(name, dict(data))
+
     def flush(self) -> None:
         """Commit every waiting message (a chunk and a valid end of file) and refresh ``metadata.yaml``."""
+        self._require_open()
+        self._commit_waiting(everything=True)
+
+    # -- internals
+    def _commit_waiting(self, *, everything: bool) -> None:
+        self._feed(everything=everything)
         writer = self._require_open()
-        self._feed(everything=True, writer=writer)
         writer.flush()
+        self._open_chunk_bytes = 0
         self._commit()
         self._write_metadata()
         self._last_flush = time.monotonic()
 
-    # -- internals
-    def _feed(self, *, everything: bool, writer: McapWriter) -> None:
+    def _split_before(self, p: _Pending) -> bool:
+        """Whether ``p`` starts the next file (the class docstring, "Splitting")."""
+        file = self._file
+        if file.count == 0:
+            return False
+        if self.max_bag_duration_ns and file.start_ns is not None and p.stamp - file.start_ns >= self.max_bag_duration_ns:
+            return True
+        size = self._stream.tell() + self._open_chunk_bytes + len(p.data) + 32
+        return bool(self.max_bag_size) and size > self.max_bag_size
+
+    def _feed(self, *, everything: bool) -> None:
         """Hand the waiting messages to the mcap writer in log-time order: all, or those older than the
-        newest by more than the reorder window (the class docstring)."""
+        newest by more than the reorder window (the class docstring); split files on the way."""
         if not self._pending:
             return
         self._pending.sort()
@@ -514,22 +696,32 @@ class BagWriter:
         ready, self._pending = self._pending[:cut], self._pending[cut:]
         self._pending_bytes = sum(len(p.data) + 32 for p in self._pending)
         self._new_bytes = 0
+        splitting = bool(self.max_bag_size or self.max_bag_duration_ns)
         for p in ready:
+            if splitting and self._split_before(p):
+                self._split()
+            writer = self._require_open()
             if self._committed_max_ns is not None and p.stamp < self._committed_max_ns:
                 self.in_order = False
+            before = self._stream.tell()
             writer.add_message(p.topic.channel_id, log_time=p.stamp, data=p.data, publish_time=p.publish_time,
                                sequence=p.topic.committed % 2**32)
+            self._open_chunk_bytes = 0 if self._stream.tell() != before else self._open_chunk_bytes + len(p.data) + 32
             p.topic.committed += 1
             self._committed_max_ns = p.stamp if self._committed_max_ns is None else max(self._committed_max_ns, p.stamp)
             self._start_ns = p.stamp if self._start_ns is None else min(self._start_ns, p.stamp)
             self._end_ns = p.stamp if self._end_ns is None else max(self._end_ns, p.stamp)
+            file = self._file
+            file.start_ns = p.stamp if file.start_ns is None else min(file.start_ns, p.stamp)
+            file.end_ns = p.stamp if file.end_ns is None else max(file.end_ns, p.stamp)
+            file.count += 1
 
     def _require_open(self) -> McapWriter:
-        if self._writer is None:
-            msg = f"bag {self.path} is not open for writing"
-            raise BagError(msg)
         if self._failed:
             msg = f"bag {self.path} stopped recording after a failed write"
+            raise BagError(msg)
+        if self._writer is None:
+            msg = f"bag {self.path} is not open for writing"
             raise BagError(msg)
         return self._writer
 
@@ -543,7 +735,7 @@ class BagWriter:
         fd = self._fd if fd is None else fd
         stream = self._stream
         data = bytes(stream.buffer)
-        if not data and not final and self.commits:
+        if not data and not final and stream.committed:
             return
         try:
             assert fd is not None
@@ -556,10 +748,15 @@ class BagWriter:
         stream.buffer.clear()
         self.commits += 1
 
-    def _metadata(self) -> dict[str, Any]:
+    def _metadata(self, *, current: _FileInfo | None = None) -> dict[str, Any]:
         start = self._start_ns or 0
         duration = (self._end_ns - start) if self._end_ns is not None else 0
         count = sum(t.committed for t in self._topics.values())
+        files = list(self._closed_files)
+        if current is None and self._writer is not None:
+            current = self._file
+        if current is not None and all(f is not current for f in files):
+            files.append(current)
         return {
             "rosbag2_bagfile_information": {
                 "version": BAG_VERSION,
@@ -582,15 +779,8 @@ class BagWriter:
                 ],
                 "compression_format": "",
                 "compression_mode": "",
-                "relative_file_paths": [self.mcap_path.name],
-                "files": [
-                    {
-                        "path": self.mcap_path.name,
-                        "starting_time": {"nanoseconds_since_epoch": start},
-                        "duration": {"nanoseconds": duration},
-                        "message_count": count,
-                    }
-                ],
+                "relative_file_paths": [f.name for f in files],
+                "files": [f.as_metadata() for f in files],
                 "custom_data": self.custom_data or None,
                 "ros_distro": "jazzy",
             }
@@ -776,7 +966,9 @@ class McapScan:
     """The readable records of one MCAP file in file order, stopping cleanly at the first damage.
 
     Iterate :meth:`records` (chunks are opened, their CRCs checked, and their
-    records yielded; a chunk that fails is yielded not at all).  Afterwards
+    records yielded; a chunk that fails is yielded not at all), or
+    :meth:`units` (the same, one list per top-level record: a chunk's
+    records, or one record outside a chunk).  Afterwards
     :attr:`problem` says why the read stopped early, if it did (truncation,
     corruption, no footer), and :attr:`finished` whether the file ended
     with its Data End / Footer.  A file that is not MCAP at all raises
@@ -791,29 +983,31 @@ class McapScan:
         self.good_offset = 0
 
     def records(self) -> Iterator[Any]:
+        for unit, _ in self.units():
+            yield from unit
+
+    def units(self) -> Iterator[tuple[list[Any], bool]]:
+        """(records, timed) per top-level record in file order; ``timed``: a chunk or a message outside one
+        (the units :func:`_unit_starts` lists)."""
         path = self.path
         size = path.stat().st_size
         with path.open("rb") as stream:
-            magic = stream.read(len(MCAP0_MAGIC))
-            if not magic:
+            if not _check_magic(path, stream):
                 self.problem = f"{path}: is empty (0 bytes): the recorder stopped before writing anything"
                 return
-            if magic != MCAP0_MAGIC[: len(magic)]:
-                msg = f"{path} is not an MCAP file (it starts with {magic!r}, not the MCAP magic)"
-                raise BagError(msg)
-            stream.seek(0)
             reader = StreamReader(stream, emit_chunks=True, record_size_limit=max(size, 1))
             try:
                 for record in reader.records:
+                    timed = isinstance(record, (Chunk, Message))
                     parts = breakup_chunk(record, validate_crc=True) if isinstance(record, Chunk) else [record]
                     for rec in parts:
                         if isinstance(rec, Message):
                             self.last_ns = rec.log_time if self.last_ns is None else max(self.last_ns, rec.log_time)
                         elif isinstance(rec, (DataEnd, Footer)):
                             self.finished = True
-                        yield rec
                     self.good_offset = stream.tell()
-            except (McapError, ValueError, EOFError, OSError, struct.error, zstandard.ZstdError) as err:
+                    yield parts, timed
+            except _READ_ERRORS as err:
                 where = f"{path}: unreadable from byte {self.good_offset} of {size}"
                 last = f"last good message at t = {self.last_ns / NS:.6f} s" if self.last_ns is not None else "no message"
                 self.problem = f"{where} ({type(err).__name__}: {err}); {last}; the part before it is usable"
@@ -822,66 +1016,220 @@ class McapScan:
             self.problem = f"{path}: ends at byte {size} without the MCAP footer (recorder stopped early)"
 
 
-def _scan_file(
-    path: Path, wanted: set[str] | None, decode: bool, out: list[BagMessage]
-) -> str | None:
-    """Append the readable messages of one MCAP file to ``out``; return the problem, if any."""
-    schemas: dict[int, Schema] = {}
-    channels: dict[int, Channel] = {}
-    registered: set[int] = set()
-    scan = McapScan(path)
-    for rec in scan.records():
-        if isinstance(rec, Schema):
-            schemas[rec.id] = rec
-        elif isinstance(rec, Channel):
-            channels[rec.id] = rec
-        elif isinstance(rec, Message):
-            channel = channels.get(rec.channel_id)
-            if channel is None:
+_READ_ERRORS = (McapError, ValueError, EOFError, OSError, struct.error, zstandard.ZstdError)
+
+
+def _check_magic(path: Path, stream: Any) -> bool:
+    """False for an empty file; BagError for one that is not MCAP; the stream is rewound."""
+    magic = stream.read(len(MCAP0_MAGIC))
+    if not magic:
+        return False
+    if magic != MCAP0_MAGIC[: len(magic)]:
+        msg = f"{path} is not an MCAP file (it starts with {magic!r}, not the MCAP magic)"
+        raise BagError(msg)
+    stream.seek(0)
+    return True
+
+
+#: Log times are unsigned 64-bit: this is "later than any message".
+_NEVER = 2**64 - 1
+
+
+def _unit_starts(path: Path) -> tuple[array[int], int]:
+    """For each timed unit of the file (a chunk, or a message outside one), in file order, the earliest
+    log time of the units *after* it (:data:`_NEVER` after the last); and the file's earliest log time.
+
+    Read from the chunk records' ``message_start_time`` without decompressing anything, up to the end
+    or the first damage.  A message of unit k may be yielded in log-time order once unit k is read and
+    its time is not later than this bound: no later unit holds an earlier message.
+    """
+    starts: array[int] = array("Q")
+    size = path.stat().st_size
+    with path.open("rb") as stream:
+        if not _check_magic(path, stream):
+            return starts, _NEVER
+        reader = StreamReader(stream, emit_chunks=True, record_size_limit=max(size, 1))
+        try:
+            for record in reader.records:
+                if isinstance(record, Chunk):
+                    starts.append(min(max(record.message_start_time, 0), _NEVER))
+                elif isinstance(record, Message):
+                    starts.append(min(max(record.log_time, 0), _NEVER))
+                elif isinstance(record, (DataEnd, Footer)):
+                    break
+        except _READ_ERRORS:
+            pass
+    later = _NEVER
+    for k in range(len(starts) - 1, -1, -1):
+        here = starts[k]
+        starts[k] = later
+        later = min(later, here)
+    return starts, later
+
+
+class BagStream:
+    """The messages of a bag in log-time order, read lazily: memory stays bounded whatever the bag's length.
+
+    ``for message in BagStream(path): ...`` yields :class:`BagMessage` s (only
+    ``topics``, decoded unless ``decode=False``) in the order of a stable
+    sort by log time of all files' messages in file order (what
+    :func:`read_bag` returns as a list).  Each file is read twice: once
+    without decompressing (the start time of every chunk), then chunk by
+    chunk; a message waits in a heap only until no later chunk can hold an
+    earlier one, so a file in log-time order (every athena bag, a rosbag2
+    recording) holds at most one chunk's messages at a time, and a file that
+    is not holds what its disorder needs.  Files of a split bag are opened
+    only when the log time reaches their first message: the files whose
+    times overlap are open at once, not all.  :attr:`max_held` is the
+    largest number of messages held at once.
+
+    Damage never raises here (as in :func:`scan_bag`): once iterated,
+    :attr:`problem` says what stopped the read of which file, if anything.
+    Missing files, not MCAP, an unusable ``metadata.yaml`` and, with
+    ``decode``, schemas or messages that cannot be decoded raise
+    :class:`BagError` (naming file and topic) when they are met.
+    """
+
+    def __init__(
+        self, path: str | os.PathLike[str], *, topics: Iterable[str] | None = None, decode: bool = True
+    ) -> None:
+        self.path = Path(path)
+        self.files = bag_files(path)
+        self.wanted = set(topics) if topics is not None else None
+        self.decode = decode
+        self.problem: str | None = None
+        self.held = 0
+        self.max_held = 0
+        self.count = 0
+
+    def __iter__(self) -> Iterator[BagMessage]:
+        self.problem, self.held, self.max_held, self.count = None, 0, 0, 0
+        problems: dict[int, str] = {}
+        read = [_unit_starts(f) for f in self.files]
+        layouts = [layout for layout, _ in read]
+        # a file without messages is read at once (for its problem, if any); the others from their first time
+        firsts = [earliest if layout else 0 for layout, earliest in read]
+        pending = deque(sorted(range(len(self.files)), key=lambda i: (firsts[i], i)))
+        heap: list[tuple[int, int, int, BagMessage, Iterator[BagMessage]]] = []
+        order = 0
+
+        def activate(index: int) -> None:
+            nonlocal order
+            stream = self._file_messages(self.files[index], layouts[index], problems, index)
+            first = next(stream, None)
+            if first is not None:
+                heapq.heappush(heap, (first.timestamp_ns, index, order, first, stream))
+                order += 1
+                self._hold(1)
+
+        while heap or pending:
+            if pending and (not heap or firsts[pending[0]] <= heap[0][0]):
+                activate(pending.popleft())
                 continue
-            if wanted is not None and channel.topic not in wanted:
-                continue
-            schema = schemas.get(channel.schema_id)
-            msgtype = schema.name if schema else ""
-            value: Any = None
-            if decode:
-                if schema is None or channel.message_encoding != "cdr":
-                    what = "no schema" if schema is None else f"message encoding {channel.message_encoding!r}"
-                    msg = f"{path}: topic {channel.topic} has {what}; athena decodes only ros2msg/cdr topics"
-                    raise BagError(msg)
-                if schema.id not in registered:
-                    try:
-                        register_schema(schema)
-                    except Exception as err:
-                        why = " ".join(str(err).split())
-                        msg = (f"{path}: topic {channel.topic}: the message schema of {schema.name!r} "
-                               f"({schema.encoding}) cannot be parsed ({type(err).__name__}: {why})")
-                        raise BagError(msg) from err
-                    registered.add(schema.id)
-                value = _deserialize(bytes(rec.data), msgtype, channel.topic, rec.log_time, str(path))
-            out.append(BagMessage(channel.topic, rec.log_time, msgtype, value, bytes(rec.data)))
-    return scan.problem
+            _, index, _, message, stream = heapq.heappop(heap)
+            self._hold(-1)
+            self.count += 1
+            yield message
+            following = next(stream, None)
+            if following is not None:
+                heapq.heappush(heap, (following.timestamp_ns, index, order, following, stream))
+                order += 1
+                self._hold(1)
+        self.problem = "; ".join(problems[i] for i in sorted(problems)) or None
+
+    def _hold(self, change: int) -> None:
+        self.held += change
+        self.max_held = max(self.max_held, self.held)
+
+    def _file_messages(
+        self, path: Path, later: array[int], problems: dict[int, str], index: int
+    ) -> Iterator[BagMessage]:
+        """One file's wanted messages in log-time order (stable), held only as long as needed."""
+        schemas: dict[int, Schema] = {}
+        channels: dict[int, Channel] = {}
+        registered: set[int] = set()
+        waiting: list[tuple[int, int, BagMessage]] = []
+        sequence = 0
+        unit = -1
+        scan = McapScan(path)
+        try:
+            for records, timed in scan.units():
+                for rec in records:
+                    if isinstance(rec, Schema):
+                        schemas[rec.id] = rec
+                    elif isinstance(rec, Channel):
+                        channels[rec.id] = rec
+                    elif isinstance(rec, Message):
+                        message = self._message(path, rec, schemas, channels, registered)
+                        if message is not None:
+                            heapq.heappush(waiting, (message.timestamp_ns, sequence, message))
+                            sequence += 1
+                            self._hold(1)
+                if timed:
+                    unit += 1
+                # past the units the first pass saw (it cannot happen: same parser): hold until the end
+                bound = later[unit] if 0 <= unit < len(later) else -1
+                while waiting and waiting[0][0] <= bound:
+                    self._hold(-1)
+                    yield heapq.heappop(waiting)[2]
+            if scan.problem:
+                problems[index] = scan.problem
+            while waiting:
+                self._hold(-1)
+                yield heapq.heappop(waiting)[2]
+        finally:
+            self._hold(-len(waiting))
+
+    def _message(
+        self, path: Path, rec: Message, schemas: dict[int, Schema], channels: dict[int, Channel], registered: set[int]
+    ) -> BagMessage | None:
+        channel = channels.get(rec.channel_id)
+        if channel is None:
+            return None
+        if self.wanted is not None and channel.topic not in self.wanted:
+            return None
+        schema = schemas.get(channel.schema_id)
+        msgtype = schema.name if schema else ""
+        value: Any = None
+        if self.decode:
+            if schema is None or channel.message_encoding != "cdr":
+                what = "no schema" if schema is None else f"message encoding {channel.message_encoding!r}"
+                msg = f"{path}: topic {channel.topic} has {what}; athena decodes only ros2msg/cdr topics"
+                raise BagError(msg)
+            if schema.id not in registered:
+                try:
+                    register_schema(schema)
+                except Exception as err:
+                    why = " ".join(str(err).split())
+                    msg = (f"{path}: topic {channel.topic}: the message schema of {schema.name!r} "
+                           f"({schema.encoding}) cannot be parsed ({type(err).__name__}: {why})")
+                    raise BagError(msg) from err
+                registered.add(schema.id)
+            value = _deserialize(bytes(rec.data), msgtype, channel.topic, rec.log_time, str(path))
+        return BagMessage(channel.topic, rec.log_time, msgtype, value, bytes(rec.data))
+
+
+def iter_bag(
+    path: str | os.PathLike[str], *, topics: Iterable[str] | None = None, decode: bool = True
+) -> BagStream:
+    """The messages of a bag in log-time order, streamed in bounded memory (:class:`BagStream`)."""
+    return BagStream(path, topics=topics, decode=decode)
 
 
 def scan_bag(
     path: str | os.PathLike[str], *, topics: Iterable[str] | None = None, decode: bool = True
 ) -> BagScan:
-    """Read every readable message of a bag (optionally only ``topics``), sorted by log time.
+    """Read every readable message of a bag (optionally only ``topics``), sorted by log time, into a list.
 
     Never raises for a damaged file: the problem is returned in
     :attr:`BagScan.problem`.  Missing files, wrong formats (not MCAP,
     unusable ``metadata.yaml``) and, with ``decode``, schemas or messages that
     cannot be decoded raise :class:`BagError` naming the file and topic.
+    For a bag of any length, iterate :func:`iter_bag` instead.
     """
-    wanted = set(topics) if topics is not None else None
-    messages: list[BagMessage] = []
-    problems: list[str] = []
-    for file in bag_files(path):
-        problem = _scan_file(file, wanted, decode, messages)
-        if problem:
-            problems.append(problem)
-    messages.sort(key=lambda m: m.timestamp_ns)
-    return BagScan(messages, "; ".join(problems) if problems else None)
+    stream = BagStream(path, topics=topics, decode=decode)
+    messages = list(stream)
+    return BagScan(messages, stream.problem)
 
 
 def read_bag(
@@ -891,7 +1239,7 @@ def read_bag(
     allow_truncated: bool = False,
     decode: bool = True,
 ) -> list[BagMessage]:
-    """The messages of a bag in log-time order.
+    """The messages of a bag in log-time order, as a list (small bags; :func:`iter_bag` streams).
 
     A truncated or corrupt file raises :class:`BagError` naming the file, the
     byte where reading stopped and the last good time; with
@@ -909,6 +1257,82 @@ def read_bag(
 def iter_topic(messages: Iterable[BagMessage], topic: str) -> Iterator[BagMessage]:
     """The messages of one resolved topic."""
     return (m for m in messages if m.topic == topic)
+
+
+def bag_topics(path: str | os.PathLike[str]) -> dict[str, tuple[str, int]]:
+    """Every topic of a bag with messages: resolved name → (type, message count), in first-seen order.
+
+    From each file's summary (channels and statistics) where it has one, else
+    from one pass over its records (in bounded memory).  Damage is not an
+    error here: what is readable counts.
+    """
+    found: dict[str, tuple[str, int]] = {}
+
+    def add(topic: str, msgtype: str, count: int) -> None:
+        if count > 0:
+            previous = found.get(topic, (msgtype, 0))
+            found[topic] = (previous[0], previous[1] + count)
+
+    for file in bag_files(path):
+        summary = _summary(file)
+        if summary is not None:
+            counts = summary.statistics.channel_message_counts if summary.statistics else {}
+            for cid, channel in summary.channels.items():
+                schema = summary.schemas.get(channel.schema_id)
+                add(channel.topic, schema.name if schema else "", int(counts.get(cid, 0)))
+            continue
+        schemas: dict[int, Schema] = {}
+        channels: dict[int, Channel] = {}
+        per_channel: dict[int, int] = {}
+        for rec in McapScan(file).records():
+            if isinstance(rec, Schema):
+                schemas[rec.id] = rec
+            elif isinstance(rec, Channel):
+                channels[rec.id] = rec
+            elif isinstance(rec, Message) and rec.channel_id in channels:
+                per_channel[rec.channel_id] = per_channel.get(rec.channel_id, 0) + 1
+        for cid, count in per_channel.items():
+            schema = schemas.get(channels[cid].schema_id)
+            add(channels[cid].topic, schema.name if schema else "", count)
+    return found
+
+
+def _summary(path: Path) -> Any:
+    """The summary of a finished MCAP file with statistics, or None (no summary, damage, not MCAP)."""
+    try:
+        with path.open("rb") as stream:
+            if not _check_magic(path, stream):
+                return None
+            summary = SeekingReader(stream).get_summary()
+    except (BagError, *_READ_ERRORS):
+        return None
+    if summary is None or summary.statistics is None:
+        return None
+    return summary
+
+
+def recorded_scenario(path: str | os.PathLike[str], *, strict: bool = True) -> ScenarioRecord | None:
+    """The :class:`ScenarioRecord` a bag was recorded with (the first file that has one), or None.
+
+    Read without decompressing: athena writes the record right after each file's header.
+    ``strict`` as for :func:`bag_files`.
+    """
+    for file in bag_files(path, strict=strict):
+        try:
+            with file.open("rb") as stream:
+                if not _check_magic(file, stream):
+                    continue
+                reader = StreamReader(stream, emit_chunks=True, record_size_limit=max(file.stat().st_size, 1))
+                for record in reader.records:
+                    if isinstance(record, McapMetadata) and record.name == SCENARIO_RECORD:
+                        text, where = record.metadata.get("text"), record.metadata.get("path")
+                        if isinstance(text, str) and isinstance(where, str):
+                            return ScenarioRecord(where, text)
+                    elif isinstance(record, (DataEnd, Footer)):
+                        break
+        except _READ_ERRORS:
+            continue
+    return None
 
 
 # --------------------------------------------------------------------------- simulated runs
@@ -955,7 +1379,10 @@ def write_simulation_bag(
     if downhole_node == node_md.size - 1 and "bottom.tension" in ch:
         downhole_tension = np.asarray(ch["bottom.tension"], dtype=float)
     out = Path(path)
-    with BagWriter(out, flush_interval=math.inf, custom_data={"source": "athena simulate"}) as bag:
+    sc_used = scenario if scenario is not None else getattr(result, "scenario", None)
+    source = getattr(sc_used, "source", None)
+    record = ScenarioRecord.read(source) if source is not None and Path(source).is_file() else None
+    with BagWriter(out, flush_interval=math.inf, custom_data={"source": "athena simulate"}, scenario=record) as bag:
         inputs = [topics.WINCH_VELOCITY] + ([topics.TOP_DRIVE_SPEED] if rotating else [])
         bag.add_topics(inputs)
         bag.add_topics(topics.SAMPLE_OUTPUTS + (topics.STRING_MD,))

@@ -8,9 +8,10 @@ is wrong (bad YAML, wrong types, counts that do not match).  Repair reads
 every MCAP file of the bag with :class:`~athena_ros.bag.McapScan` up to its
 first damage (complete, CRC-checked chunks only), and writes:
 
-* one MCAP file with the same schemas (as recorded, byte for byte),
-  channels (topic, encoding, offered QoS), messages (log and publish times,
-  data) and attachments, in file order, ending with a full summary
+* one MCAP file (also for a bag split into several) with the same schemas
+  (as recorded, byte for byte), channels (topic, encoding, offered QoS),
+  messages (log and publish times, data), attachments, metadata records and
+  the recorded scenario (``athena.scenario``), in file order, ending with a full summary
   (schemas, channels, statistics, chunk, attachment and metadata indexes);
 * a ``metadata.yaml`` made from what was written (counts, times, topics),
   keeping the old file's ``custom_data`` where it is readable.
@@ -36,7 +37,7 @@ from pathlib import Path
 from typing import Any
 
 import yaml
-from mcap.records import Attachment, Channel, Message, Schema
+from mcap.records import Attachment, Channel, Message, Metadata, Schema
 from rosbags.rosbag2.metadata import dump_qos_v9
 
 from athena_ros import bag as bags
@@ -111,6 +112,11 @@ def _custom_data(root: Path) -> dict[str, str]:
     return {}
 
 
+#: MCAP metadata records the repaired file gets anew rather than copied: the writer's own ``rosbag2`` record
+#: (at its close) and the bag's scenario (once, right after the header, as :class:`~athena_ros.bag.BagWriter` writes it).
+_REWRITTEN_METADATA = ("rosbag2", bags.SCENARIO_RECORD)
+
+
 def _copy_file(path: Path, writer: bags.BagWriter, report: RepairReport) -> None:
     schemas: dict[int, Schema] = {}
     channels: dict[int, tuple[str, str]] = {}
@@ -145,6 +151,8 @@ def _copy_file(path: Path, writer: bags.BagWriter, report: RepairReport) -> None
             writer.add_attachment(rec.name, rec.media_type, bytes(rec.data), log_time_ns=rec.log_time,
                                   create_time_ns=rec.create_time)
             report.attachments += 1
+        elif isinstance(rec, Metadata) and rec.name not in _REWRITTEN_METADATA:
+            writer.add_metadata(rec.name, rec.metadata)
     if scan.problem:
         report.problems.append(scan.problem)
 
@@ -177,7 +185,8 @@ def repair_bag(source: str | os.PathLike[str], out: str | os.PathLike[str] | Non
     custom = _custom_data(src) if not single_file else {}
     custom.setdefault("repaired_by", "athena bag repair")
     with outdir.staging_beside(target, option) as staging:
-        writer = bags.BagWriter(staging / "bag", flush_interval=float("inf"), custom_data=custom, file_stem=stem)
+        writer = bags.BagWriter(staging / "bag", flush_interval=float("inf"), custom_data=custom, file_stem=stem,
+                                scenario=bags.recorded_scenario(src, strict=False))
         writer.open()
         try:
             for path in files:

@@ -2,7 +2,11 @@
 
 Units are converted here, at the edge, from the SI channels of a
 :class:`~athena_ros.simulate.SimulationResult` with the factors of
-:data:`athena_ros.units.OUTPUT_UNITS`.
+:data:`athena_ros.units.OUTPUT_UNITS` (the CSV and the summary's values,
+scenario.md's suffixes) and :data:`athena_ros.units.DISPLAY_UNITS` (what
+engineers read: the plots and each summary extreme's ``display`` block —
+klbf, ft·lbf and ft/min in oilfield units, kN, kN·m and m/s in SI;
+docs/outputs.md "Units").
 
 Columns, in order: ``time_s``; for every probe ``PROBE.tension_U``,
 ``PROBE.torque_U``, ``PROBE.displacement_U``, ``PROBE.velocity_U``,
@@ -27,7 +31,7 @@ import numpy as np
 from athena_ros.outdir import writing
 from athena_ros.plottext import literal_text, plot_text
 from athena_ros.simulate import SimulationResult
-from athena_ros.units import OUTPUT_UNITS, Quantity, UnitSystem
+from athena_ros.units import DISPLAY_UNITS, OUTPUT_UNITS, Quantity, UnitSystem
 
 #: Unit quantity of each probe channel (None: dimensionless or already in its output unit).
 _PROBE_COLUMNS: tuple[tuple[str, Quantity | None, str | None], ...] = (
@@ -103,23 +107,31 @@ def summary(result: SimulationResult, system: UnitSystem) -> dict[str, Any]:
     torque = OUTPUT_UNITS[system][Quantity.TORQUE]
     length = OUTPUT_UNITS[system][Quantity.LENGTH]
 
-    def extreme(channel: str, unit: Any, *, absolute: bool = False) -> dict[str, float | str]:
-        values = result[channel]
+    velocity = OUTPUT_UNITS[system][Quantity.VELOCITY]
+
+    def extreme(channel: str, unit: Any, *, absolute: bool = False, quantity: Quantity = Quantity.FORCE,
+                values: np.ndarray | None = None) -> dict[str, Any]:
+        values = result[channel] if values is None else values
         index_max = int(np.argmax(np.abs(values) if absolute else values))
         index_min = int(np.argmin(values))
+        shown = DISPLAY_UNITS[system][quantity]
         return {
             "max": float(values[index_max] * unit.factor),
             "max_time_s": float(result.time[index_max]),
             "min": float(values[index_min] * unit.factor),
             "min_time_s": float(result.time[index_min]),
             "unit": unit.suffix,
+            "display": {"max": float(values[index_max] * shown.factor), "min": float(values[index_min] * shown.factor),
+                        "unit": shown.label},
         }
 
     extremes: dict[str, Any] = {
         "hookload": extreme("hookload", force),
-        "surface_torque": extreme("surface_torque", torque),
+        "surface_torque": extreme("surface_torque", torque, quantity=Quantity.TORQUE),
         "max_tension": extreme("max_tension", force),
-        "max_torque": extreme("max_torque", torque, absolute=True),
+        "max_torque": extreme("max_torque", torque, absolute=True, quantity=Quantity.TORQUE),
+        "surface_speed": extreme("surface_speed", velocity, quantity=Quantity.VELOCITY,
+                                 values=np.asarray(result.surface_velocity, dtype=float)),
     }
     i_t = int(np.argmax(result["max_tension"]))
     extremes["max_tension"]["md"] = float(result["max_tension_md"][i_t] * length.factor)
@@ -128,7 +140,7 @@ def summary(result: SimulationResult, system: UnitSystem) -> dict[str, Any]:
     extremes["md_unit"] = length.suffix
     for probe in result.probe_names:
         extremes[f"{probe}.tension"] = extreme(f"{probe}.tension", force)
-        extremes[f"{probe}.torque"] = extreme(f"{probe}.torque", torque, absolute=True)
+        extremes[f"{probe}.torque"] = extreme(f"{probe}.torque", torque, absolute=True, quantity=Quantity.TORQUE)
     wall = result.wall_seconds
     simulated = float(result.time[-1])
     return {
@@ -191,20 +203,20 @@ def probe_style(index: int, count: int, samples: int) -> dict[str, Any]:
 
 
 def _surface_motion_panel(ax: Any, result: SimulationResult, system: UnitSystem) -> None:
-    """The commanded surface motion that drives the run: axial speed (+ into the hole) and RPM."""
-    velocity = OUTPUT_UNITS[system][Quantity.VELOCITY]
-    rotary = OUTPUT_UNITS[system][Quantity.ROTARY_SPEED]
+    """The commanded surface motion that drives the run: axial speed (+ into the hole; ft/min or m/s) and RPM."""
+    velocity = DISPLAY_UNITS[system][Quantity.VELOCITY]
+    rotary = DISPLAY_UNITS[system][Quantity.ROTARY_SPEED]
     axial = np.asarray(result.surface_velocity, dtype=float) * velocity.factor
     ax.plot(result.time, axial, color="k", lw=1.4, label="axial speed")
     ax.axhline(0.0, color="0.6", lw=0.6)
-    ax.set_ylabel(f"surface speed\n({velocity.suffix}, + in)")
+    ax.set_ylabel(f"surface speed\n({velocity.label}, + in)")
     ax.grid(True, alpha=0.3)
     handles, labels = ax.get_legend_handles_labels()
     rpm = np.asarray(result.surface_rotary_speed, dtype=float) * rotary.factor
     if np.any(np.nan_to_num(rpm) != 0.0):
         twin = ax.twinx()
         twin.plot(result.time, rpm, color="tab:purple", lw=1.2, ls="--", label="rotary speed")
-        twin.set_ylabel(f"RPM ({rotary.suffix})", color="tab:purple")
+        twin.set_ylabel(f"rotary speed ({rotary.label})", color="tab:purple")
         more_handles, more_labels = twin.get_legend_handles_labels()
         handles, labels = handles + more_handles, labels + more_labels
     ax.legend(handles, labels, fontsize="small", loc="best")
@@ -231,9 +243,9 @@ def _write_plots(result: SimulationResult, out: Path, system: UnitSystem) -> lis
 
     from athena_ros.model.well import WellPath
 
-    force = OUTPUT_UNITS[system][Quantity.FORCE]
-    torque = OUTPUT_UNITS[system][Quantity.TORQUE]
-    length = OUTPUT_UNITS[system][Quantity.LENGTH]
+    force = DISPLAY_UNITS[system][Quantity.FORCE]
+    torque = DISPLAY_UNITS[system][Quantity.TORQUE]
+    length = DISPLAY_UNITS[system][Quantity.LENGTH]
     name = plot_text(result.scenario.name)
     written = []
     probes = list(result.probe_names)
@@ -244,11 +256,11 @@ def _write_plots(result: SimulationResult, out: Path, system: UnitSystem) -> lis
         _surface_motion_panel(motion_ax, result, system)
         for index, probe in enumerate(probes):
             probe_md = result.probe_md[probe] * length.factor
-            label = plot_text(f"{probe} ({probe_md:.0f} {length.suffix})")
+            label = plot_text(f"{probe} ({probe_md:.0f} {length.label})")
             ax.plot(result.time, result[f"{probe}.{quantity_name}"] * unit.factor, label=label,
                     **probe_style(index, len(probes), result.time.size))
         ax.set_xlabel("time (s)")
-        ax.set_ylabel(f"{quantity_name} ({unit.suffix})")
+        ax.set_ylabel(f"{quantity_name} ({unit.label})")
         fig.suptitle(f"{title} at the probes — {name}")
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize="small", loc="best")
@@ -266,10 +278,10 @@ def _write_plots(result: SimulationResult, out: Path, system: UnitSystem) -> lis
     ax.plot(horizontal, xyz[:, 2], lw=2, label="hole")
     bottom_md = result.node_md[-1]
     tip = well.position(np.array([bottom_md]))[0] * length.factor
-    ax.plot([math.hypot(tip[0], tip[1])], [tip[2]], "rv", label=f"string bottom ({bottom_md * length.factor:.0f} {length.suffix} MD)")
+    ax.plot([math.hypot(tip[0], tip[1])], [tip[2]], "rv", label=f"string bottom ({bottom_md * length.factor:.0f} {length.label} MD)")
     ax.invert_yaxis()
-    ax.set_xlabel(f"horizontal displacement ({length.suffix})")
-    ax.set_ylabel(f"TVD ({length.suffix})")
+    ax.set_xlabel(f"horizontal displacement ({length.label})")
+    ax.set_ylabel(f"TVD ({length.label})")
     ax.set_title(f"Well path — {name}")
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize="small")

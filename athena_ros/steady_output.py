@@ -23,7 +23,12 @@
   ``--no-plots``.
 
 Values are in SI or oilfield units (:mod:`athena_ros.units`); NaN (above a
-lockup) is written ``nan`` in CSV and ``null`` in JSON.  Exit status 0, 2 on
+lockup) is written ``nan`` in CSV and ``null`` in JSON.  The CSVs and the
+summary's keys use scenario.md's suffixes (``lbf``, ``ftps``); the summary
+also gives the hook load, tensions, torques and speed in the display units
+where they differ (``hookload_klbf``, ``axial_speed_ftpmin``; ``hookload_kN``,
+``surface_torque_kNm`` in SI), and the plots and printed lines use them
+(docs/outputs.md "Units").  Exit status 0, 2 on
 bad input (with the message), 1 on another failure.
 """
 
@@ -59,7 +64,16 @@ from athena_ros.model.steady import (
 from athena_ros.model.well import WellPath
 from athena_ros.outdir import output_folder, writing
 from athena_ros.plottext import literal_text, plot_text
-from athena_ros.units import OUTPUT_UNITS, Dimension, Quantity, UnitSystem, from_si, parse_quantity
+from athena_ros.units import (
+    DISPLAY_UNITS,
+    OUTPUT_UNITS,
+    Dimension,
+    Quantity,
+    UnitSystem,
+    from_si,
+    parse_quantity,
+    to_display,
+)
 
 FloatArray = NDArray[np.float64]
 
@@ -220,7 +234,26 @@ def _operation_summary(result: SteadyResult, units: UnitSystem) -> dict[str, Any
         f"buckled_length_{length}": from_si(buckled_length, Quantity.LENGTH, units),
         "helical_nodes": int(np.count_nonzero(result.buckling == 2)),
         f"lockup_md_{length}": length_out(result.lockup_md),
+        **_display_keys(result, units, max_tension=max_tension, min_tension=min_tension, max_torque=max_torque),
     }
+
+
+def _display_keys(result: SteadyResult, units: UnitSystem, *, max_tension: float | None, min_tension: float | None,
+                  max_torque: float | None) -> dict[str, float | None]:
+    """The hook load, tensions, torques and speed again in the display units where they differ from the CSV's
+    (``hookload_klbf``, ``axial_speed_ftpmin``; ``hookload_kN`` ...: docs/outputs.md "Units")."""
+    out: dict[str, float | None] = {}
+    for quantity, values in (
+        (Quantity.FORCE, {"hookload": result.hookload, "max_tension": max_tension, "min_tension": min_tension}),
+        (Quantity.TORQUE, {"surface_torque": result.surface_torque, "max_torque": max_torque}),
+        (Quantity.VELOCITY, {"axial_speed": result.axial_speed}),
+    ):
+        shown = DISPLAY_UNITS[units][quantity]
+        if shown.suffix == _suffix(quantity, units):
+            continue
+        for name, value in values.items():
+            out[f"{name}_{shown.suffix}"] = None if value is None else _finite(to_display(value, quantity, units))
+    return out
 
 
 def steady_summary(result_set: SteadyResultSet, units: UnitSystem) -> dict[str, Any]:
@@ -262,18 +295,18 @@ def _plot_steady(result_set: SteadyResultSet, path: Path, units: UnitSystem) -> 
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    force, length, torque = (_suffix(q, units) for q in (Quantity.FORCE, Quantity.LENGTH, Quantity.TORQUE))
-    md = from_si(result_set.node_md, Quantity.LENGTH, units)
+    force, length, torque = (DISPLAY_UNITS[units][q].label for q in (Quantity.FORCE, Quantity.LENGTH, Quantity.TORQUE))
+    md = to_display(result_set.node_md, Quantity.LENGTH, units)
     figure = Figure(figsize=(11.0, 7.0), layout="constrained")
     FigureCanvasAgg(figure)
     tension_axes, torque_axes = figure.subplots(1, 2, sharey=True)
     for result in result_set.results:
         label = result.operation.value
-        tension_axes.plot(from_si(result.tension, Quantity.FORCE, units), md, label=label)
-        torque_axes.plot(from_si(result.torque, Quantity.TORQUE, units), md, label=label)
+        tension_axes.plot(to_display(result.tension, Quantity.FORCE, units), md, label=label)
+        torque_axes.plot(to_display(result.torque, Quantity.TORQUE, units), md, label=label)
     critical = np.where(np.isfinite(result_set.sinusoidal_load), -result_set.sinusoidal_load, np.nan)
     if np.any(np.isfinite(critical)):
-        tension_axes.plot(from_si(critical, Quantity.FORCE, units), md, color="0.5", linestyle="--",
+        tension_axes.plot(to_display(critical, Quantity.FORCE, units), md, color="0.5", linestyle="--",
                           linewidth=1.0, label="−F_s (sinusoidal buckling)")
     tension_axes.axvline(0.0, color="k", linewidth=0.5)
     tension_axes.invert_yaxis()
@@ -291,9 +324,9 @@ def _plot_broomstick(result_set: SteadyResultSet, path: Path, units: UnitSystem)
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    force, length = (_suffix(q, units) for q in (Quantity.FORCE, Quantity.LENGTH))
+    force, length = (DISPLAY_UNITS[units][q].label for q in (Quantity.FORCE, Quantity.LENGTH))
     broom = result_set.broomstick
-    depth = from_si(broom.bit_depth, Quantity.LENGTH, units)
+    depth = to_display(broom.bit_depth, Quantity.LENGTH, units)
     figure = Figure(figsize=(8.0, 8.0), layout="constrained")
     FigureCanvasAgg(figure)
     axes = figure.subplots()
@@ -307,7 +340,7 @@ def _plot_broomstick(result_set: SteadyResultSet, path: Path, units: UnitSystem)
     styles = ("-", "--", "-.", ":")
     for o, operation in enumerate(broom.operations):
         for f, mu in enumerate(broom.frictions):
-            axes.plot(from_si(broom.hookload[o, f], Quantity.FORCE, units), depth, color=colours[operation],
+            axes.plot(to_display(broom.hookload[o, f], Quantity.FORCE, units), depth, color=colours[operation],
                       linestyle=styles[f % len(styles)], alpha=1.0 - 0.6 * f / max(1, len(broom.frictions)),
                       label=f"{operation.value} μ={mu:g}")
     axes.invert_yaxis()
@@ -400,11 +433,11 @@ def main(argv: list[str] | None = None) -> int:
     except AthenaError as error:
         print_error("athena steady", error)
         return error.exit_code
-    force = _suffix(Quantity.FORCE, units)
-    torque = _suffix(Quantity.TORQUE, units)
+    force = DISPLAY_UNITS[units][Quantity.FORCE].label
+    torque = DISPLAY_UNITS[units][Quantity.TORQUE].label
     for result in result_set.results:
-        hookload = from_si(result.hookload, Quantity.FORCE, units)
-        surface_torque = from_si(result.surface_torque, Quantity.TORQUE, units)
+        hookload = to_display(result.hookload, Quantity.FORCE, units)
+        surface_torque = to_display(result.surface_torque, Quantity.TORQUE, units)
         print(f"{result.operation.value}: hook load {hookload:.6g} {force}, "
               f"surface torque {surface_torque:.6g} {torque}")
     for warning in steady_summary(result_set, units)["warnings"]:

@@ -33,12 +33,54 @@ def _play(args: argparse.Namespace) -> int:
     return run(args)
 
 
-def _replay(args: argparse.Namespace) -> int:
-    from athena_ros.errors import BagError, InputError
-    from athena_ros.outdir import output_folder
-    from athena_ros.replay import replay_bag, write_outputs
+def _replay_scenario(args: argparse.Namespace, values: dict[str, Any]) -> tuple[Any, Any, str]:
+    """The scenario of a replay (docs/outputs.md "Replay's scenario"): ``--scenario``, else the one recorded
+    in the bag, else an explicit ``--params-file``'s ``scenario``; else refused.  Returns (scenario, record,
+    where it came from); says on stderr which one is used when it is not ``--scenario``."""
+    from athena_ros import bag as bags
+    from athena_ros.errors import InputError
     from athena_ros.ros import params
-    from athena_ros.scenario import load_scenario
+    from athena_ros.scenario import load_scenario, parse_scenario
+
+    if args.scenario:
+        path = params.resolve_scenario_path(str(args.scenario))
+        scenario = load_scenario(path, live=True)
+        return scenario, bags.ScenarioRecord.read(path), "--scenario"
+    record = bags.recorded_scenario(args.bag)
+    if record is not None:
+        print(f"athena replay: using the scenario recorded in {args.bag} (recorded from {record.path})",
+              file=sys.stderr)
+        scenario = parse_scenario(record.text, source=record.path, base_dir=Path(record.path).parent, live=True)
+        return scenario, record, "bag"
+    if args.params_file and values.get("scenario"):
+        path = params.resolve_scenario_path(str(values["scenario"]))
+        print(f"athena replay: {args.bag} records no scenario; using {path}, the scenario of {args.params_file}",
+              file=sys.stderr)
+        return load_scenario(path, live=True), bags.ScenarioRecord.read(path), "--params-file"
+    hint = _recorded_scenario_path(Path(args.bag))
+    msg = (f"{args.bag} records no scenario (a bag from before athena recorded it, or not from athena)"
+           + (f"; it was recorded with {hint}" if hint else "") + ": give --scenario S.yaml")
+    raise InputError(msg)
+
+
+def _recorded_scenario_path(bag: Path) -> str | None:
+    """The scenario path older recordings name in metadata.yaml ``custom_data`` (a hint only)."""
+    import yaml
+
+    try:
+        document = yaml.safe_load((bag / "metadata.yaml").read_text(encoding="utf-8-sig"))
+        value = document["rosbag2_bagfile_information"]["custom_data"]["scenario"]
+    except Exception:  # no usable metadata: no hint
+        return None
+    return value if isinstance(value, str) and value else None
+
+
+def _replay(args: argparse.Namespace) -> int:
+    from athena_ros.errors import BagError
+    from athena_ros.outdir import output_folder
+    from athena_ros.replay import replay_to_folder
+    from athena_ros.ros import params
+    from athena_ros.units import UnitSystem
 
     values: dict[str, Any] = {}
     if args.params_file:
@@ -49,28 +91,29 @@ def _replay(args: argparse.Namespace) -> int:
         given = getattr(args, name)
         if given is not None:
             values[name] = given
-    scenario_path = args.scenario or values.get("scenario")
-    if not scenario_path:
-        raise InputError("athena replay needs --scenario S.yaml (or a --params-file that sets scenario)")
-    scenario = load_scenario(params.resolve_scenario_path(str(scenario_path)), live=True)
+    from athena_ros import bag as bags
+
+    bags.bag_files(args.bag)  # a missing or unusable bag is refused before anything else
+    scenario, record, origin = _replay_scenario(args, values)
     settings = params.settings_from(values, scenario)
+    units = UnitSystem(args.units)
     out = Path(args.out)
     with output_folder(out, command="athena replay") as staging:  # checked now; in place when complete
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            result = replay_bag(args.bag, scenario, settings, allow_truncated=True, output_bag=staging / "replay",
-                                max_gap=args.max_gap)
-        staged = write_outputs(result, staging, scenario_name=scenario.name, plot=not args.no_plots)
+            result = replay_to_folder(args.bag, scenario, settings, staging, scenario_name=scenario.name,
+                                      plot=not args.no_plots, units=units, max_gap=args.max_gap,
+                                      scenario_record=record, scenario_from=origin)
+        staged = dict(result.files)
     files = {key: out / path.relative_to(staging) for key, path in staged.items()}
     result.files.clear()
     result.files.update(files)
-    target = out / "replay"
     span = (result.end_ns - result.t0_ns) / 1e9
-    print(f"athena replay: {args.bag}: {span:.3f} s of bag time, {result.steps} steps, {len(result.samples)} samples "
-          f"in {result.wall_seconds:.2f} s; wrote {target}, " + ", ".join(str(p) for p in files.values()))
+    shown = ", ".join(str(p) for key, p in files.items() if key != "bag")
+    print(f"athena replay: {args.bag}: {span:.3f} s of bag time, {result.steps} steps, {result.sample_count} samples "
+          f"in {result.wall_seconds:.2f} s; wrote {files['bag']}, {shown}")
     for c in result.comparisons:
-        print(f"  {c.signal}: {c.count} measurements, bias {c.bias:+.4g} {c.unit}, RMS error {c.rms:.4g} {c.unit}, "
-              f"max |error| {c.max_abs:.4g} {c.unit}, R² {c.r_squared:.4f}")
+        print(f"  {c.line(units)}")
     if not result.comparisons:
         print("  no surface/hookload or surface/torque in the bag: nothing to compare")
     for a in result.alarms:
@@ -118,7 +161,8 @@ def add_subcommands(subparsers: Any) -> None:
         "replay", help="feed a bag's inputs to the twin offline (bag time) and compare with its measurements"
     )
     replay.add_argument("bag", help="rosbag2 MCAP directory (or .mcap file)")
-    replay.add_argument("--scenario", help="scenario YAML (well, string, friction, solver); default: the params file's")
+    replay.add_argument("--scenario",
+                        help="scenario YAML (well, string, friction, solver); default: the one recorded in the bag")
     replay.add_argument("--out", required=True,
                         help="output folder: created, or replaced whole once complete (athena_ros/outdir.py)")
     replay.add_argument("--params-file", help=f"node parameters YAML (default: {DEFAULT_PARAMS} if present)")
@@ -130,6 +174,8 @@ def add_subcommands(subparsers: Any) -> None:
     replay.add_argument("--allow-truncated", action="store_true",
                         help="a truncated bag is a warning (exit 0), not an error (exit 2)")
     replay.add_argument("--no-plots", action="store_true", help="skip replay.png")
+    replay.add_argument("--units", choices=("si", "oilfield"), default="si",
+                        help="units of the CSVs, summary and plot (oilfield: lbf/ftlbf columns, klbf on the plot)")
     replay.add_argument("--max-gap", dest="max_gap", type=bounded_float("max gap", low=0.0, high=1e9, unit=" s"),
                         default=DEFAULT_MAX_GAP,
                         help=f"bag time without messages stepped before the model is held (default {DEFAULT_MAX_GAP:g} s)")
@@ -149,5 +195,6 @@ def add_subcommands(subparsers: Any) -> None:
     demo.add_argument("--scenario", help="scenario YAML (default: the bundled demo well)")
     demo.add_argument("--bag", help="surface-motion bag to play (default: the bundled one)")
     demo.add_argument("--rate", type=float, default=1.0, help="playback speed (default 1 = real time)")
-    demo.add_argument("--domain-id", type=int, default=None, help="ROS domain id (default: a free one)")
+    demo.add_argument("--domain-id", type=int, default=None,
+                      help="ROS domain id (default: ROS_DOMAIN_ID when set, else a free one)")
     demo.set_defaults(func=_demo)

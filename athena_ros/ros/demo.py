@@ -1,6 +1,8 @@
 """``athena demo``: the live twin on the bundled well, fed by the bundled surface-motion bag over DDS.
 
-Three processes in a private ROS domain (localhost discovery, Fast DDS):
+Three processes in one ROS domain (localhost discovery, Fast DDS): ``--domain-id``, else
+``ROS_DOMAIN_ID`` when it is set (so the demo joins the domain a ROS user already works in, e.g. to
+watch it with their own tools), else a free one from ``domain_coordinator``:
 the ``athena_twin`` node (wall time, recording), ``athena play`` of
 ``config/bags/demo_surface_motion/`` (60 s of wireline jarring: two
 pick-up / slack-off cycles), and this process, which subscribes to the
@@ -28,6 +30,7 @@ import numpy as np
 from athena_ros import bag as bags
 from athena_ros.errors import AthenaError, InputError
 from athena_ros.ros import topics
+from athena_ros.units import DISPLAY_UNITS, Quantity, UnitSystem, ureg
 
 REPO = Path(__file__).resolve().parents[2]
 DEMO_SCENARIO = Path("config/bags/demo_wireline_jarring.yaml")
@@ -35,7 +38,11 @@ DEMO_BAG = Path("config/bags/demo_surface_motion")
 PARAMS = Path("config/twin.yaml")
 #: Seconds to wait for the node to come up (engine build, DDS discovery).
 STARTUP_TIMEOUT = 90.0
-KILO = 1e3
+#: Units of the status line and the plot (forces in kN, athena_ros.units.DISPLAY_UNITS; torque in N·m, SI).
+UNITS = UnitSystem.SI
+FORCE = DISPLAY_UNITS[UNITS][Quantity.FORCE]
+#: Milliseconds per second (the lag column), from pint.
+MS_PER_S = float(ureg.Quantity(1.0, "s").to("ms").magnitude)
 
 
 def find_config(relative: Path) -> Path:
@@ -128,11 +135,12 @@ class Monitor:
         lag = d.get("lag_p99_s")
         parts = [
             f"t {float(d.get('model_time_s', 0.0)):6.1f} s",
-            f"downhole tension {tension / KILO:7.2f} kN" if tension is not None else "downhole tension    -   ",
+            f"downhole tension {tension * FORCE.factor:7.2f} {FORCE.label}" if tension is not None
+            else "downhole tension    -   ",
             f"torque {torque:8.1f} N·m" if torque is not None else "torque    -    ",
             f"jar {v.get(topics.JAR_STATUS.name, '-'):8s}",
             f"RTF {float(rtf):4.2f}" if rtf != "-" else "RTF  -  ",
-            f"lag p99 {float(lag) * KILO:5.1f} ms" if lag is not None else "lag p99   -  ",
+            f"lag p99 {float(lag) * MS_PER_S:5.1f} ms" if lag is not None else "lag p99   -  ",
             f"alarms {sum(1 for a in self.alarms if a.startswith('ALARM'))}",
         ]
         return " | ".join(parts)
@@ -150,50 +158,60 @@ def _status(text: str, tty: bool) -> None:
         print(text, flush=True)
 
 
-def plot_recording(bag_path: Path, png: Path, *, title: str) -> Path:
-    """Plot a recorded twin run: hook load (predicted, measured), downhole tension, torque, jar state, RTF."""
+def plot_recording(bag_path: Path, png: Path, *, title: str, units: UnitSystem = UNITS) -> Path:
+    """Plot a recorded twin run: hook load (predicted, measured), downhole tension, jar force, jar state, RTF.
+
+    The bag is streamed (:func:`athena_ros.bag.iter_bag`); only the plotted scalars are kept."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    messages = bags.read_bag(bag_path, allow_truncated=True)
-    if not messages:
+    force = DISPLAY_UNITS[units][Quantity.FORCE]
+    scalar = {topics.HOOKLOAD_PREDICTED.bag_name, topics.HOOKLOAD_MEASURED.bag_name, topics.DOWNHOLE_TENSION.bag_name,
+              topics.JAR_FORCE.bag_name}
+    series: dict[str, list[tuple[float, float]]] = {name: [] for name in scalar}
+    states: list[tuple[float, str]] = []
+    rtf: list[tuple[float, float]] = []
+    t0: int | None = None
+    for m in bags.iter_bag(bag_path, decode=False):
+        t0 = m.timestamp_ns if t0 is None else t0
+        at = (m.timestamp_ns - t0) / bags.NS
+        if m.topic in scalar:
+            series[m.topic].append((at, float(bags.decode(m).data) * force.factor))
+        elif m.topic == topics.JAR_STATUS.bag_name:
+            states.append((at, str(bags.decode(m).data)))
+        elif m.topic == topics.DIAGNOSTICS.bag_name:
+            for status in bags.decode(m).status:
+                if status.name == "athena_twin: timing":
+                    values = {kv.key: kv.value for kv in status.values}
+                    rtf.append((at, float(values.get("real_time_factor", "nan"))))
+    if t0 is None:
         raise AthenaError(f"bag {bag_path} is empty: nothing to plot")
-    t0 = messages[0].timestamp_ns
 
-    def series(name: str) -> tuple[np.ndarray, np.ndarray]:
-        pts = [((m.timestamp_ns - t0) / bags.NS, float(m.value.data)) for m in messages if m.topic == name]
-        arr = np.array(pts, dtype=float).reshape(-1, 2)
+    def xy(name: str) -> tuple[np.ndarray, np.ndarray]:
+        arr = np.array(series[name], dtype=float).reshape(-1, 2)
         return arr[:, 0], arr[:, 1]
 
     fig, axes = plt.subplots(5, 1, figsize=(10, 12), sharex=True)
-    t, y = series(topics.HOOKLOAD_PREDICTED.bag_name)
-    axes[0].plot(t, y / KILO, label="predicted", lw=1.0)
-    tm, ym = series(topics.HOOKLOAD_MEASURED.bag_name)
+    t, y = xy(topics.HOOKLOAD_PREDICTED.bag_name)
+    axes[0].plot(t, y, label="predicted", lw=1.0)
+    tm, ym = xy(topics.HOOKLOAD_MEASURED.bag_name)
     if tm.size:
-        axes[0].plot(tm, ym / KILO, ".", ms=1.5, alpha=0.5, label="measured (bag)")
+        axes[0].plot(tm, ym, ".", ms=1.5, alpha=0.5, label="measured (bag)")
     axes[0].legend(loc="best", fontsize=8)
-    axes[0].set_ylabel("hook load, kN")
-    t, y = series(topics.DOWNHOLE_TENSION.bag_name)
-    axes[1].plot(t, y / KILO, lw=1.0)
-    axes[1].set_ylabel("downhole tension, kN")
-    t, y = series(topics.JAR_FORCE.bag_name)
-    axes[2].plot(t, y / KILO, lw=1.0)
-    axes[2].set_ylabel("jar force, kN")
-    states = [((m.timestamp_ns - t0) / bags.NS, m.value.data) for m in messages if m.topic == topics.JAR_STATUS.bag_name]
+    axes[0].set_ylabel(f"hook load, {force.label}")
+    t, y = xy(topics.DOWNHOLE_TENSION.bag_name)
+    axes[1].plot(t, y, lw=1.0)
+    axes[1].set_ylabel(f"downhole tension, {force.label}")
+    t, y = xy(topics.JAR_FORCE.bag_name)
+    axes[2].plot(t, y, lw=1.0)
+    axes[2].set_ylabel(f"jar force, {force.label}")
     names = ["none", "latched", "firing", "open", "closed"]
     if states:
         axes[3].step([s[0] for s in states], [names.index(s[1]) if s[1] in names else 0 for s in states], where="post")
     axes[3].set_yticks(range(len(names)), names)
     axes[3].set_ylabel("jar")
-    rtf = []
-    for m in messages:
-        if m.topic == topics.DIAGNOSTICS.bag_name:
-            for status in m.value.status:
-                if status.name == "athena_twin: timing":
-                    values = {kv.key: kv.value for kv in status.values}
-                    rtf.append(((m.timestamp_ns - t0) / bags.NS, float(values.get("real_time_factor", "nan"))))
     if rtf:
         axes[4].plot([r[0] for r in rtf], [r[1] for r in rtf], "o-", ms=3)
     axes[4].set_ylabel("real-time factor")
@@ -287,14 +305,35 @@ def run_demo(out: Path, scenario: Path, bag: Path, rate: float, domain_id: int,
     return {"bag": recorded, "plot": png, "log": log_path}
 
 
+#: The ROS domain ids DDS can use (ROS_DOMAIN_ID's range on Linux).
+MAX_DOMAIN_ID = 232
+
+
+def environment_domain_id(environ: Mapping[str, str] | None = None) -> int | None:
+    """``ROS_DOMAIN_ID`` from the environment when set (the demo then uses it rather than a free one); None
+    when unset or empty; InputError in one line when it is not a whole number in 0 … 232."""
+    text = (os.environ if environ is None else environ).get("ROS_DOMAIN_ID", "").strip()
+    if not text:
+        return None
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if not 0 <= value <= MAX_DOMAIN_ID:
+        msg = f"ROS_DOMAIN_ID={text!r}: a domain id is a whole number from 0 to {MAX_DOMAIN_ID}"
+        raise InputError(msg)
+    return value
+
+
 def run(args: argparse.Namespace) -> int:
     scenario = Path(args.scenario) if args.scenario else find_config(DEMO_SCENARIO)
     bag = Path(args.bag) if args.bag else find_config(DEMO_BAG)
     if args.rate <= 0:
         raise InputError("--rate must be positive")
     out = Path(args.out)
-    if args.domain_id is not None:
-        files = run_demo(out, scenario, bag, args.rate, args.domain_id)
+    chosen_id = args.domain_id if args.domain_id is not None else environment_domain_id()
+    if chosen_id is not None:
+        files = run_demo(out, scenario, bag, args.rate, chosen_id)
     else:
         from domain_coordinator import domain_id
 

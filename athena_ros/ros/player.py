@@ -11,17 +11,25 @@ inputs with its ``/clock`` therefore sees each input at its bag time.
 
 The player waits (up to ``wait`` seconds) until every topic it plays has a
 subscriber, and at the end until reliable subscribers have acknowledged
-everything.
+everything.  The bag is streamed (:func:`athena_ros.bag.iter_bag`, every
+file of a split bag in turn): memory does not grow with its length.
+
+``--ros-args`` (last on the line) go to ``rclpy.init`` for the player's node:
+``-r __ns:=/rig1`` publishes the twin's topics under ``/rig1``
+(``/rig1/surface/winch/velocity``; they are published by their relative
+name whenever the node has a namespace, whatever namespace the bag was
+recorded in), ``-r FROM:=TO`` remaps a topic; ``/clock`` and
+``/diagnostics`` stay absolute.  A bad list is one line, exit 2.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import itertools
 import sys
 import time
-import warnings
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -62,45 +70,68 @@ def message_class(msgtype: str) -> type:
         raise BagError(msg) from err
 
 
-def select(messages: list[bags.BagMessage], options: PlayOptions) -> list[bags.BagMessage]:
-    """The messages to play: not the bag's own /clock (when we make one), only chosen topics."""
-    out = []
-    wanted = set(options.topics) if options.topics else None
-    for m in messages:
-        if m.topic == "/clock" and options.clock:
-            continue
-        if wanted is not None and m.topic not in wanted and m.topic.lstrip("/") not in wanted:
-            continue
-        if options.inputs_only and topics.match_topic(m.topic, topics.INPUTS) is None:
-            continue
-        out.append(m)
-    return out
+def wanted(topic: str, options: PlayOptions) -> bool:
+    """Whether ``topic`` is played: not the bag's own /clock (when we make one), only chosen topics."""
+    if topic == "/clock" and options.clock:
+        return False
+    if options.topics and topic not in options.topics and topic.lstrip("/") not in options.topics:
+        return False
+    return not (options.inputs_only and topics.match_topic(topic, topics.INPUTS) is None)
 
 
-def timeline(messages: list[bags.BagMessage], options: PlayOptions) -> Iterator[tuple[int, list[bags.BagMessage]]]:
+def select(messages: Iterable[bags.BagMessage], options: PlayOptions) -> Iterator[bags.BagMessage]:
+    """The messages to play (:func:`wanted`), lazily."""
+    return (m for m in messages if wanted(m.topic, options))
+
+
+def timeline(messages: Iterable[bags.BagMessage], options: PlayOptions) -> Iterator[tuple[int, list[bags.BagMessage]]]:
     """(bag time, messages at that time) in order, with clock-only times at ``clock_rate`` between.
 
-    Generated lazily, so an hour-long (or year-long) gap between messages costs no memory."""
-    groups: dict[int, list[bags.BagMessage]] = {}
-    for m in messages:
-        groups.setdefault(m.timestamp_ns, []).append(m)
-    times = sorted(groups)
-    if not (options.clock and times):
-        yield from ((t, groups[t]) for t in times)
-        return
+    ``messages`` in log-time order (a :func:`~athena_ros.bag.iter_bag` stream); generated lazily, so
+    neither a long bag nor an hour-long (or year-long) gap between messages costs memory."""
     step = max(1, round(NS / options.clock_rate))
-    tick = times[0]
-    for t in times:
-        while tick < t:
-            yield tick, []
-            tick += step
-        yield t, groups[t]
-        if tick == t:
-            tick += step
+    tick: int | None = None
+    for t, group in _groups(messages):
+        if options.clock:
+            tick = t if tick is None else tick
+            while tick < t:
+                yield tick, []
+                tick += step
+            yield t, group
+            if tick == t:
+                tick += step
+        else:
+            yield t, group
 
 
-def play(bag: str | Path, options: PlayOptions, *, domain_id: int | None = None, log: Any = print) -> int:
-    """Play ``bag`` on a fresh context; returns the number of messages published."""
+def _groups(messages: Iterable[bags.BagMessage]) -> Iterator[tuple[int, list[bags.BagMessage]]]:
+    """Consecutive messages of the same log time, grouped."""
+    group: list[bags.BagMessage] = []
+    for m in messages:
+        if group and m.timestamp_ns != group[0].timestamp_ns:
+            yield group[0].timestamp_ns, group
+            group = []
+        group.append(m)
+    if group:
+        yield group[0].timestamp_ns, group
+
+
+def publish_name(topic: str, namespaced: bool) -> str:
+    """The name a recorded topic is published on: under a namespace given with ``--ros-args -r __ns:=/NS``,
+    the twin's relative topics by their relative name (so ``/surface/winch/velocity``, or a recording's
+    ``/rig0/surface/winch/velocity``, goes out on ``/NS/surface/winch/velocity``); otherwise as recorded."""
+    spec = topics.match_topic(topic)
+    if namespaced and spec is not None and not spec.name.startswith("/"):
+        return spec.name
+    return topic
+
+
+def play(bag: str | Path, options: PlayOptions, *, domain_id: int | None = None, log: Any = print,
+         ros_args: Sequence[str] | None = None) -> int:
+    """Play ``bag`` on a fresh context (streamed: bounded memory); returns the number of messages published.
+
+    ``ros_args`` (after ``--ros-args``: namespace, remapping) go to ``rclpy.init`` and apply to the player's node.
+    """
     import rclpy
     from rclpy.context import Context
     from rclpy.duration import Duration
@@ -108,34 +139,50 @@ def play(bag: str | Path, options: PlayOptions, *, domain_id: int | None = None,
     from rclpy.signals import SignalHandlerOptions
     from rosgraph_msgs.msg import Clock
 
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", bags.BagTruncatedWarning)
-        messages = bags.read_bag(bag, allow_truncated=True, decode=False)
-    if not messages and caught:
-        raise bags.BagError(f"nothing to play: {caught[0].message}")
-    for w in caught:
-        log(f"athena play: warning: {w.message}")
-    chosen = select(messages, options)
-    if not chosen:
+    from athena_ros.errors import InputError
+
+    stream = bags.iter_bag(bag, decode=False)
+    known = {t: msgtype for t, (msgtype, _) in bags.bag_topics(bag).items() if wanted(t, options)}
+    messages = select(stream, options)
+    first = next(messages, None)
+    if first is None:
+        if stream.problem:
+            raise bags.BagError(f"nothing to play: {stream.problem}")
         log(f"athena play: nothing to play in {bag}")
         return 0
+    args = ["athena_play", "--ros-args", *ros_args] if ros_args else None
+    if args is not None:
+        from athena_ros.ros.node import check_ros_args, rcl_message
+
+        check_ros_args(args)
     context = Context()
-    rclpy.init(context=context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
     try:
-        node = rclpy.create_node("athena_player", context=context)
+        rclpy.init(args=args, context=context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
+    except RuntimeError as err:  # rclpy's UnknownROSArgsError / RCLError: a bad --ros-args list
+        raise InputError(f"bad ROS arguments: {rcl_message(err)}") from None
+    try:
+        try:
+            node = rclpy.create_node("athena_player", context=context)
+        except RuntimeError as err:
+            raise InputError(f"bad ROS arguments: {rcl_message(err)}") from None
+        namespaced = node.get_namespace() != "/"
         publishers: dict[str, Any] = {}
-        for m in chosen:
-            if m.topic in publishers:
-                continue
-            spec = topics.match_topic(m.topic)
-            latched = spec is not None and spec.qos is QosKind.LATCHED
-            qos = QoSProfile(
-                history=HistoryPolicy.KEEP_LAST,
-                depth=1 if latched else 100,
-                reliability=ReliabilityPolicy.RELIABLE,
-                durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
-            )
-            publishers[m.topic] = node.create_publisher(message_class(m.msgtype), m.topic, qos)
+
+        def publisher(topic: str, msgtype: str) -> Any:
+            if topic not in publishers:
+                spec = topics.match_topic(topic)
+                latched = spec is not None and spec.qos is QosKind.LATCHED
+                qos = QoSProfile(
+                    history=HistoryPolicy.KEEP_LAST,
+                    depth=1 if latched else 100,
+                    reliability=ReliabilityPolicy.RELIABLE,
+                    durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+                )
+                publishers[topic] = node.create_publisher(message_class(msgtype), publish_name(topic, namespaced), qos)
+            return publishers[topic]
+
+        for topic, msgtype in {**known, first.topic: first.msgtype}.items():
+            publisher(topic, msgtype)
         clock_pub = node.create_publisher(Clock, "/clock", 100) if options.clock else None
         deadline = time.monotonic() + options.wait
         waiting = list(publishers.values()) + ([clock_pub] if clock_pub is not None else [])
@@ -151,8 +198,8 @@ def play(bag: str | Path, options: PlayOptions, *, domain_id: int | None = None,
                 msg.clock.sec, msg.clock.nanosec = divmod(t_ns, NS)
                 clock_pub.publish(msg)
 
-        events = timeline(chosen, options)
-        start_ns = chosen[0].timestamp_ns
+        start_ns = first.timestamp_ns
+        events = timeline(itertools.chain([first], messages), options)
         hold_until = time.monotonic() + options.start_delay
         while True:
             publish_clock(start_ns)
@@ -168,8 +215,10 @@ def play(bag: str | Path, options: PlayOptions, *, domain_id: int | None = None,
                 time.sleep(delay)
             publish_clock(t_ns)
             for m in group:
-                publishers[m.topic].publish(m.data)
+                publisher(m.topic, m.msgtype).publish(m.data)
                 count += 1
+        if stream.problem:
+            log(f"athena play: warning: {stream.problem}")
         for p in list(publishers.values()) + ([clock_pub] if clock_pub is not None else []):
             p.wait_for_all_acked(Duration(seconds=5))
         node.destroy_node()
@@ -194,6 +243,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--inputs-only", action="store_true",
                         help="play only the twin's input topics (surface/...), e.g. from a recorded run")
     parser.add_argument("--domain-id", type=int, default=None, help="ROS domain id (default: ROS_DOMAIN_ID)")
+    parser.add_argument("--ros-args", dest="ros_args", nargs=argparse.REMAINDER,
+                        help="ROS arguments for the player's node, last on the line, e.g. --ros-args -r __ns:=/rig1 "
+                             "(the twin's topics then go out under /rig1) or -r surface/hookload:=hookload_raw")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -209,7 +261,8 @@ def run(args: argparse.Namespace) -> int:
                           start_delay=args.start_delay, wait=args.wait,
                           topics=tuple(args.topics) if args.topics else None, inputs_only=args.inputs_only)
     wall = time.monotonic()
-    count = play(args.bag, options, domain_id=args.domain_id, log=lambda s: print(s, file=sys.stderr))
+    count = play(args.bag, options, domain_id=args.domain_id, log=lambda s: print(s, file=sys.stderr),
+                 ros_args=getattr(args, "ros_args", None))
     print(f"athena play: {count} messages from {args.bag} in {time.monotonic() - wall:.1f} s")
     return 0
 
