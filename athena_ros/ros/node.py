@@ -59,7 +59,7 @@ from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension, String
 
-from athena_ros.bag import BagWriter, DiagnosticEntry
+from athena_ros.bag import BagWriter, DiagnosticEntry, ScenarioRecord
 from athena_ros.errors import AthenaError, InputError
 from athena_ros.ros import params, topics
 from athena_ros.ros.topics import QosKind, TopicSpec
@@ -166,7 +166,10 @@ class TwinNode(Node):
         if values["record"]:
             stamp = datetime.datetime.now().strftime("%Y%m%d_%H%M%S_%f")
             self.bag_path = Path(str(values["record_dir"])) / f"{self.scenario_path.stem}_{stamp}"
-            self.bag = BagWriter(self.bag_path, custom_data={"scenario": str(self.scenario_path), "node": NODE_NAME})
+            self.bag = BagWriter(self.bag_path, custom_data={"scenario": str(self.scenario_path), "node": NODE_NAME},
+                                 scenario=ScenarioRecord.read(self.scenario_path),
+                                 max_bag_size=int(values["record_max_size"]),
+                                 max_bag_duration=float(values["record_max_duration"]))
             self.bag.open()
             for topic in topics.ALL_TOPICS:
                 self.bag.add_topic(self._resolved[topic.name], topic.msgtype, topic.qos)

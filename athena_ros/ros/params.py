@@ -105,6 +105,11 @@ PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec(name="record", kind=bool, default=True, description="record a rosbag2 MCAP bag of the run"),
     ParamSpec(name="record_dir", kind=str, default="runs",
               description="directory in which each run's bag directory is created"),
+    ParamSpec(name="record_max_size", kind=int, default=0, unit="bytes", low=0, high=1.0e12,
+              description="split the bag into NAME_0.mcap, NAME_1.mcap, ... at this size; 0 = no split, "
+                          "else at least 16384"),
+    ParamSpec(name="record_max_duration", kind=float, default=0.0, unit="s", low=0.0, high=1.0e7,
+              description="split the bag after this much log time per file; 0 = no split, else at least 1"),
 )
 
 BY_NAME: Mapping[str, ParamSpec] = {p.name: p for p in PARAMS}
