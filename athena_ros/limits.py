@@ -51,6 +51,19 @@ MAX_TORQUE: Final[float] = 1e6 * si.FOOT * si.POUND_FORCE
 #: the axial stiffness of a 1 ft length of 5½ in drill pipe (about 1e9 N/m).
 MAX_STIFFNESS: Final[float] = 1e12
 
+#: Softest spring of the inputs (accelerator, bottom spring), N/m: 100 N/m (0.57 lbf/in), about a
+#: hundredth of the softest accelerator spring.  A softer one cannot hold the string below it and
+#: leaves the initial equilibrium without a solution.
+MIN_STIFFNESS: Final[float] = 100.0
+
+#: Largest viscous damping per length of string, N·s/m²: 1e4, a thousand times the drag of a heavy
+#: mud on a pipe in a narrow annulus (about 10 N·s/m²).  More would hold the string in treacle.
+MAX_VISCOUS_DAMPING: Final[float] = 1e4
+
+#: Largest stiffness-proportional damping β, s: 1 s.  ζ = β·ω/2 is then above 0.5 for every mode
+#: above 1 rad/s, an overdamped string; the useful values are around 1e-4 s (config.DampingSpec).
+MAX_STIFFNESS_DAMPING: Final[float] = 1.0
+
 # --- well and fluid ------------------------------------------------------------------------------
 
 #: Deepest measured depth, m: 50 km, over three times the longest well drilled (about 15 km).

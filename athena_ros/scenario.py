@@ -74,7 +74,8 @@ plausibility uses the same bounds; a profile's acceleration is not bounded, a st
 the usual idealisation), fluids denser than any mud, a string item
 not narrower than the hole, friction coefficients above 1.5, items heavier or
 lighter than any material of their size could make them, moduli outside
-those of real materials, depths beyond any well.  So are runs that would
+those of real materials, depths beyond any well, springs softer or stiffer
+than any, damping beyond any fluid's.  So are runs that would
 take absurd memory or time: more than 200,000 nodes, 1e8 steps or 5e7 kept
 values, a dt below 1 µs, longer than the duration or than the output
 interval, more than 1000 iterations a step, more than 200,000 survey
@@ -410,8 +411,10 @@ def _optional(mapping: _Mapping, key: str, read: Callable[[_Value], float]) -> f
     return None if value is None else read(value)
 
 
-def _positive_of(dimension: Dimension, *, high: _Bound | None = None) -> Callable[[_Value], float]:
-    return lambda value: _positive(value, dimension, high=high)
+def _positive_of(
+    dimension: Dimension, *, low: _Bound | None = None, high: _Bound | None = None
+) -> Callable[[_Value], float]:
+    return lambda value: _positive(value, dimension, low=low, high=high)
 
 
 def _non_negative_of(dimension: Dimension, *, high: _Bound | None = None) -> Callable[[_Value], float]:
@@ -446,6 +449,7 @@ def _name(value: _Value) -> str:
 _FORCE = _Bound(limits.MAX_FORCE, "more than any rig can pull or push")
 _TORQUE = _Bound(limits.MAX_TORQUE, "more than any top drive can turn")
 _STIFFNESS = _Bound(limits.MAX_STIFFNESS, "stiffer than any spring")
+_SOFTEST = _Bound(limits.MIN_STIFFNESS, "softer than any spring")
 _DEPTH = _Bound(limits.MAX_MEASURED_DEPTH, "deeper than any well")
 _SPEED = _Bound(limits.MAX_SURFACE_SPEED, "faster than any surface equipment moves")
 
@@ -981,7 +985,7 @@ def _section(kind: SectionKind, item: _Mapping, hole: _Hole) -> Section:
             material=material,
             weight=weight,
             stroke=_positive(item.require("stroke"), Dimension.LENGTH, high=_DEPTH),
-            stiffness=_positive(item.require("stiffness"), Dimension.STIFFNESS, high=_STIFFNESS),
+            stiffness=_positive(item.require("stiffness"), Dimension.STIFFNESS, low=_SOFTEST, high=_STIFFNESS),
         )
     return Section(kind=kind, name=name, length=length, od=od, id=inner, material=material, weight=weight)
 
@@ -1045,7 +1049,7 @@ def _bottom(value: _Value) -> BottomSpec:
     return BottomSpec(
         condition=condition,
         release_force=_optional(bottom, "release_force", _positive_of(Dimension.FORCE, high=_FORCE)),
-        stiffness=_optional(bottom, "stiffness", _positive_of(Dimension.STIFFNESS, high=_STIFFNESS)),
+        stiffness=_optional(bottom, "stiffness", _positive_of(Dimension.STIFFNESS, low=_SOFTEST, high=_STIFFNESS)),
         bit_torque=_optional(bottom, "bit_torque", _non_negative_of(Dimension.TORQUE, high=_TORQUE)),
         bit_stick=bit_stick,
     )
@@ -1168,9 +1172,13 @@ def _friction(value: _Value) -> FrictionSpec:
 
 def _damping(value: _Value) -> DampingSpec:
     damping = value.mapping({"viscous", "stiffness_proportional"})
+    viscous = _Bound(limits.MAX_VISCOUS_DAMPING, "more than any fluid's drag")
+    beta = _Bound(limits.MAX_STIFFNESS_DAMPING, "more than an overdamped string needs")
     return DampingSpec(
-        viscous=_optional(damping, "viscous", _non_negative_of(Dimension.DAMPING)) or 0.0,
-        stiffness_proportional=_optional(damping, "stiffness_proportional", _non_negative_of(Dimension.TIME)) or 0.0,
+        viscous=_optional(damping, "viscous", _non_negative_of(Dimension.DAMPING, high=viscous)) or 0.0,
+        stiffness_proportional=_optional(
+            damping, "stiffness_proportional", _non_negative_of(Dimension.TIME, high=beta)
+        ) or 0.0,
     )
 
 
