@@ -692,11 +692,11 @@ class _Column(NamedTuple):
     position: int  # 0-based index of the cell in a row
     cell: str
     rank: int
-    scale: float  # SI per unit of the column
+    units: tuple[str, ...]  # the unit texts the header gives (read once the column is chosen)
 
 
-def _survey_column(cell: str, index: int, *, where: str) -> tuple[str, _Column] | None:
-    """The survey quantity a header cell names and how to read it, or None for another column."""
+def _survey_column(cell: str, index: int) -> tuple[str, _Column] | None:
+    """The survey quantity a header cell names, or None for another column."""
     units = [text.strip() for text in _BRACKETED.findall(cell)]
     words = [word for word in _WORD_BREAKS.split(_BRACKETED.sub(" ", cell).strip().lower()) if word]
     name = " ".join(words)
@@ -707,25 +707,29 @@ def _survey_column(cell: str, index: int, *, where: str) -> tuple[str, _Column] 
     if name not in _SURVEY_NAMES:
         return None
     quantity, rank = _SURVEY_NAMES[name]
-    dimension = _SURVEY_DIMENSIONS[quantity]
     if quantity == _AZIMUTH:
         units = [unit for unit in units if unit.lower() not in _AZIMUTH_REFERENCES]
-    if len(units) > 1:
-        raise _SurveyProblem(f"{where}: column {cell.strip()!r} gives more than one unit ({', '.join(units)})")
-    unit = units[0].replace("°", "deg") if units and units[0] else None
-    cell_where = f"{where}: column {cell.strip()!r}"
+    return quantity, _Column(position=index, cell=cell.strip(), rank=rank, units=tuple(units))
+
+
+def _column_scale(quantity: str, column: _Column, *, where: str) -> float:
+    """SI per unit of a chosen column: its unit, else metres for md and degrees for the angles."""
+    dimension = _SURVEY_DIMENSIONS[quantity]
+    if len(column.units) > 1:
+        raise _SurveyProblem(f"{where}: column {column.cell!r} gives more than one unit ({', '.join(column.units)})")
+    unit = column.units[0].replace("°", "deg") if column.units and column.units[0] else None
+    cell_where = f"{where}: column {column.cell!r}"
     if unit is None:
-        scale = 1.0 if dimension is Dimension.LENGTH else parse_quantity(1.0, dimension, where=cell_where)
-    else:
-        scale = parse_quantity(f"1 {unit}", dimension, where=cell_where)
-    return quantity, _Column(position=index, cell=cell.strip(), rank=rank, scale=scale)
+        return 1.0 if dimension is Dimension.LENGTH else parse_quantity(1.0, dimension, where=cell_where)
+    return parse_quantity(f"1 {unit}", dimension, where=cell_where)
 
 
-def _survey_columns(header: Sequence[str], *, where: str) -> dict[str, _Column]:
-    """md, inclination and azimuth columns of a header row (each the best-ranked cell naming it)."""
+def _survey_columns(header: Sequence[str], *, where: str) -> dict[str, tuple[int, float]]:
+    """(cell index, SI per unit) of the md, inclination and azimuth columns of a header row, each the
+    best-ranked cell naming it (only the chosen cells' units are read: "MD, Depth (TVD)" is fine)."""
     columns: dict[str, _Column] = {}
     for index, cell in enumerate(header):
-        found = _survey_column(cell, index, where=where)
+        found = _survey_column(cell, index)
         if found is None:
             continue
         quantity, column = found
@@ -741,7 +745,10 @@ def _survey_columns(header: Sequence[str], *, where: str) -> dict[str, _Column]:
             f"{where}: header row lacks column {', '.join(missing)} (found columns {found_cells}); "
             'name them e.g. "MD (ft), Inc (deg), Azi (deg)" or "md [m], inclination, azimuth" (docs/survey.md)'
         )
-    return columns
+    return {
+        quantity: (columns[quantity].position, _column_scale(quantity, columns[quantity], where=where))
+        for quantity in _SURVEY_DIMENSIONS
+    }
 
 
 def _split_row(line: str, separator: str, *, where: str) -> list[str]:
@@ -783,14 +790,14 @@ def _survey_rows(text: str, *, where: str) -> list[tuple[int, _Station]]:
     for number, line in lines[1:]:
         cells = _split_row(line, separator, where=f"{where}:{number}")
         values = []
-        for quantity, column in columns.items():
-            cell = cells[column.position].strip() if column.position < len(cells) else ""
+        for quantity, (position, scale) in columns.items():
+            cell = cells[position].strip() if position < len(cells) else ""
             x = _survey_number(cell, separator)
             if x is None:
                 raise _SurveyProblem(f"{where}:{number}: {quantity} {_shorten(cell)!r} is not a number")
-            if not math.isfinite(x * column.scale):
+            if not math.isfinite(x * scale):
                 raise _SurveyProblem(f"{where}:{number}: {quantity} {_shorten(cell)!r} is not a finite number")
-            values.append(x * column.scale)
+            values.append(x * scale)
         by_name = dict(zip(columns, values, strict=True))
         rows.append((number, (by_name[_MD], by_name[_INCLINATION], by_name[_AZIMUTH])))
     return rows

@@ -893,7 +893,7 @@ EXPORTED = np.array([(0.0, 0.0, 0.0), (1000 * FT, 5 * DEG, 45 * DEG), (3000 * FT
                      "0, 0, 0\n1000, 5, 45\n# tie-in\n3000, 30, 50\n", id="comments_and_degree_sign"),
         pytest.param("md_m,inc_rad,azi_rad\n0,0,0\n304.8,0.08726646259971647,0.7853981633974483\n"
                      "914.4,0.5235987755982988,0.8726646259971648\n", id="si_units_as_last_word"),
-        pytest.param("MD,Depth,Inc,Azi\n0,0,0,0\n304.8,300,5,45\n914.4,900,30,50\n", id="md_wins_over_depth"),
+        pytest.param("MD,Depth (TVD),Inc,Azi\n0,0,0,0\n304.8,300,5,45\n914.4,900,30,50\n", id="md_wins_over_depth"),
     ],
 )  # fmt: skip
 def test_survey_header_variants(tmp_path: Path, content: str) -> None:
