@@ -47,7 +47,7 @@ import warnings
 from array import array
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
 from typing import TYPE_CHECKING, Any, NamedTuple
@@ -329,6 +329,7 @@ class _FileInfo:
     start_ns: int | None = None
     end_ns: int | None = None
     count: int = 0
+    topics: dict[str, int] = field(default_factory=dict)  # messages per topic in this file
 
     def as_metadata(self) -> dict[str, Any]:
         start = self.start_ns or 0
@@ -513,7 +514,7 @@ class BagWriter:
         assert writer is not None and fd is not None
         self._writer, self._fd = None, None
         try:
-            serialized = yaml.safe_dump(self._metadata(current=self._file)["rosbag2_bagfile_information"])
+            serialized = yaml.safe_dump(self._metadata(only=self._file)["rosbag2_bagfile_information"])
             writer.add_metadata("rosbag2", {"serialized_metadata": serialized})
             writer.finish()
             self._commit(final=True, fd=fd)
@@ -715,6 +716,7 @@ class BagWriter:
             file.start_ns = p.stamp if file.start_ns is None else min(file.start_ns, p.stamp)
             file.end_ns = p.stamp if file.end_ns is None else max(file.end_ns, p.stamp)
             file.count += 1
+            file.topics[p.topic.name] = file.topics.get(p.topic.name, 0) + 1
 
     def _require_open(self) -> McapWriter:
         if self._failed:
@@ -748,15 +750,19 @@ class BagWriter:
         stream.buffer.clear()
         self.commits += 1
 
-    def _metadata(self, *, current: _FileInfo | None = None) -> dict[str, Any]:
+    def _metadata(self, *, only: _FileInfo | None = None) -> dict[str, Any]:
+        """metadata.yaml of the bag so far; with ``only``, of that one file as if it were the bag (the
+        ``rosbag2`` record each MCAP file ends with: its size does not grow with the number of files)."""
         start = self._start_ns or 0
         duration = (self._end_ns - start) if self._end_ns is not None else 0
         count = sum(t.committed for t in self._topics.values())
-        files = list(self._closed_files)
-        if current is None and self._writer is not None:
-            current = self._file
-        if current is not None and all(f is not current for f in files):
-            files.append(current)
+        counts = {name: t.committed for name, t in self._topics.items()}
+        files = list(self._closed_files) + ([self._file] if self._writer is not None else [])
+        if only is not None:
+            files = [only]
+            start = only.start_ns or 0
+            duration, count = only.as_metadata()["duration"]["nanoseconds"], only.count
+            counts = {name: only.topics.get(name, 0) for name in self._topics}
         return {
             "rosbag2_bagfile_information": {
                 "version": BAG_VERSION,
@@ -773,7 +779,7 @@ class BagWriter:
                             "offered_qos_profiles": t.qos,
                             "type_description_hash": t.type_hash,
                         },
-                        "message_count": t.committed,
+                        "message_count": counts[t.name],
                     }
                     for t in self._topics.values()
                 ],

@@ -25,9 +25,12 @@ recorded in), ``-r FROM:=TO`` remaps a topic; ``/clock`` and
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import itertools
+import os
 import sys
+import tempfile
 import time
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
@@ -36,6 +39,7 @@ from typing import Any
 
 from athena_ros import bag as bags
 from athena_ros.cliutil import OneLineParser, bounded_float
+from athena_ros.errors import InputError
 from athena_ros.ros import topics
 from athena_ros.ros.topics import QosKind
 
@@ -126,6 +130,44 @@ def publish_name(topic: str, namespaced: bool) -> str:
     return topic
 
 
+@contextlib.contextmanager
+def _rcl_log_held() -> Iterator[None]:
+    """What rcl writes to the process's stderr (file descriptor 2) inside the block is held back: passed
+    on if the block succeeds, dropped if it raises (the one-line error says the same without C details)."""
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError):  # no usable descriptor 2: nothing to hold
+        yield
+        return
+    with tempfile.TemporaryFile() as held:
+        os.dup2(held.fileno(), 2)
+        ok = False
+        try:
+            yield
+            ok = True
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            if ok:
+                held.seek(0)
+                text = held.read()
+                if text:
+                    os.write(2, text)
+
+
+def check_remaps(args: Sequence[str]) -> None:
+    """Each ``-r`` / ``--remap`` is ``FROM:=TO`` with both sides given (else rcl refuses it with a log line
+    and a C trace): InputError in one line."""
+    for i, arg in enumerate(args):
+        if arg in ("-r", "--remap"):
+            rule = args[i + 1] if i + 1 < len(args) else ""
+            source, sep, target = rule.partition(":=")
+            if not (sep and source.strip() and target.strip()):
+                msg = f"{arg} {rule!r}: a remapping is FROM:=TO, e.g. -r __ns:=/rig1 or -r surface/hookload:=hookload_raw"
+                raise InputError(msg)
+
+
 def play(bag: str | Path, options: PlayOptions, *, domain_id: int | None = None, log: Any = print,
          ros_args: Sequence[str] | None = None) -> int:
     """Play ``bag`` on a fresh context (streamed: bounded memory); returns the number of messages published.
@@ -139,8 +181,12 @@ def play(bag: str | Path, options: PlayOptions, *, domain_id: int | None = None,
     from rclpy.signals import SignalHandlerOptions
     from rosgraph_msgs.msg import Clock
 
-    from athena_ros.errors import InputError
+    from athena_ros.ros.node import check_ros_args, rcl_message
 
+    args = ["athena_play", "--ros-args", *ros_args] if ros_args else None
+    if args is not None:
+        check_ros_args(args)
+        check_remaps(args)
     stream = bags.iter_bag(bag, decode=False)
     known = {t: msgtype for t, (msgtype, _) in bags.bag_topics(bag).items() if wanted(t, options)}
     messages = select(stream, options)
@@ -150,19 +196,16 @@ def play(bag: str | Path, options: PlayOptions, *, domain_id: int | None = None,
             raise bags.BagError(f"nothing to play: {stream.problem}")
         log(f"athena play: nothing to play in {bag}")
         return 0
-    args = ["athena_play", "--ros-args", *ros_args] if ros_args else None
-    if args is not None:
-        from athena_ros.ros.node import check_ros_args, rcl_message
-
-        check_ros_args(args)
     context = Context()
     try:
-        rclpy.init(args=args, context=context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
+        with _rcl_log_held():
+            rclpy.init(args=args, context=context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
     except RuntimeError as err:  # rclpy's UnknownROSArgsError / RCLError: a bad --ros-args list
         raise InputError(f"bad ROS arguments: {rcl_message(err)}") from None
     try:
         try:
-            node = rclpy.create_node("athena_player", context=context)
+            with _rcl_log_held():
+                node = rclpy.create_node("athena_player", context=context)
         except RuntimeError as err:
             raise InputError(f"bad ROS arguments: {rcl_message(err)}") from None
         namespaced = node.get_namespace() != "/"
@@ -249,8 +292,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from athena_ros.errors import InputError
-
     for option, value, check in (("--rate", args.rate, RATE), ("--clock-rate", args.clock_rate, CLOCK_RATE),
                                  ("--start-delay", args.start_delay, DELAY), ("--wait", args.wait, DELAY)):
         try:

@@ -1,0 +1,97 @@
+"""``athena play --ros-args`` over real DDS (Fast DDS, a domain of its own): namespace and remapping.
+
+The player runs as its own process (``python -m athena_ros.ros.player``); a peer on a private context
+subscribes to the names the arguments should give and waits on graph conditions and message counts,
+never on fixed sleeps, and asserts no timing.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+from domain_coordinator import domain_id
+
+from athena_ros import bag as bags
+from athena_ros.cli import main as athena
+from athena_ros.ros import topics
+from athena_ros.ros.node import qos_profile
+from athena_ros.ros.testing import RosPeer, ros_environment
+from athena_ros.ros.topics import QosKind
+
+pytestmark = pytest.mark.ros
+
+DATA = Path(__file__).parent / "data" / "bags"
+PICKUP = DATA / "cable_pickup"
+
+
+@pytest.fixture
+def domain() -> Iterator[int]:
+    with domain_id() as free:
+        yield int(free)
+
+
+def test_play_with_a_namespace_and_a_remap_publishes_under_them(domain: int, tmp_path: Path) -> None:
+    """``athena play BAG --topics surface/winch/velocity surface/hookload --ros-args -r __ns:=/rig1
+    -r surface/hookload:=hookload_raw``: every recorded winch velocity (with its value) arrives on
+    ``/rig1/surface/winch/velocity`` and every hook load on ``/rig1/hookload_raw``; the player's node is
+    ``/rig1/athena_player``."""
+    from std_msgs.msg import Float64
+
+    recorded = {name: [m.value.data for m in bags.read_bag(PICKUP, topics=[name])]
+                for name in (topics.WINCH_VELOCITY.bag_name, topics.HOOKLOAD_MEASURED.bag_name)}
+    assert all(len(v) == 251 for v in recorded.values())
+    with RosPeer(domain) as peer:
+        got: dict[str, list[float]] = {"/rig1/surface/winch/velocity": [], "/rig1/hookload_raw": []}
+        for name, store in got.items():
+            peer.node.create_subscription(Float64, name, lambda msg, s=store: s.append(msg.data),
+                                          qos_profile(QosKind.RELIABLE))
+        player = subprocess.Popen(
+            [sys.executable, "-m", "athena_ros.ros.player", str(PICKUP), "--no-clock", "--rate", "1", "--wait", "60",
+             "--topics", "surface/winch/velocity", "surface/hookload",
+             "--ros-args", "-r", "__ns:=/rig1", "-r", "surface/hookload:=hookload_raw"],
+            env=ros_environment(domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+        )
+        try:
+            nodes: list[tuple[str, str]] = []
+
+            def player_seen() -> bool:
+                nodes[:] = peer.node.get_node_names_and_namespaces()
+                return ("athena_player", "/rig1") in nodes or player.poll() is not None
+
+            peer.wait_until(player_seen, 60.0, "the player's node in the graph")
+            assert ("athena_player", "/rig1") in nodes, (nodes, player.poll())
+            peer.wait_until(lambda: player.poll() is not None, 120.0, "athena play to finish")
+            peer.wait_until(lambda: all(len(v) == 251 for v in got.values()), 30.0, "all 2 × 251 messages")
+        finally:
+            if player.poll() is None:
+                player.kill()
+            output: Any = player.communicate()[0]
+        assert player.returncode == 0, output
+        assert "athena play: 502 messages" in output
+        assert got["/rig1/surface/winch/velocity"] == recorded[topics.WINCH_VELOCITY.bag_name]
+        assert got["/rig1/hookload_raw"] == recorded[topics.HOOKLOAD_MEASURED.bag_name]
+
+
+@pytest.mark.parametrize("ros_args", [["-r", "no_separator"], ["-r", ":=/rig1"], ["--remap"], ["-p", "x"],
+                                      ["-r", "__ns:=not a namespace"]])
+def test_bad_ros_arguments_are_one_line_and_exit_2(ros_args: list[str], domain: int) -> None:
+    """What rcl would refuse, as the player's process prints it: one line naming the problem, exit 2, no
+    traceback and no rcl log line."""
+    done = subprocess.run(
+        [sys.executable, "-m", "athena_ros.ros.player", str(PICKUP), "--no-clock", "--wait", "0", "--ros-args",
+         *ros_args], env=ros_environment(domain), capture_output=True, text=True, timeout=120)
+    lines = [line for line in (done.stdout + done.stderr).splitlines() if line.strip()]
+    assert done.returncode == 2, lines
+    assert len(lines) == 1 and lines[0].startswith("athena play: error: ") and "Traceback" not in lines[0], lines
+
+
+def test_athena_play_passes_ros_args_through(capsys: pytest.CaptureFixture[str]) -> None:
+    """``athena play BAG ... --ros-args ...`` (the athena command): the same check, in process."""
+    assert athena(["play", str(PICKUP), "--no-clock", "--wait", "0", "--ros-args", "-r", "no_separator"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "a remapping is FROM:=TO" in err
