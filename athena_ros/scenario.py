@@ -74,11 +74,13 @@ plausibility uses the same bounds; a profile's acceleration is not bounded, a st
 the usual idealisation), fluids denser than any mud, a string item
 not narrower than the hole, friction coefficients above 1.5, items heavier or
 lighter than any material of their size could make them, moduli outside
-those of real materials, depths beyond any well.  So are runs that would
+those of real materials, depths beyond any well, springs softer or stiffer
+than any, damping beyond any fluid's.  So are runs that would
 take absurd memory or time: more than 200,000 nodes, 1e8 steps or 5e7 kept
 values, a dt below 1 µs, longer than the duration or than the output
 interval, more than 1000 iterations a step, more than 200,000 survey
-stations (tortuosity resamples at period / 8).
+stations (tortuosity resamples at period / 8), 10,000 profile points, 1,000
+refine windows or 1,000 probes.
 
 **The file itself**: a regular file of at most 4 MiB (a survey file 32 MiB),
 UTF-8 with or without a BOM.  Devices, FIFOs and folders are refused from
@@ -159,6 +161,21 @@ def _one_line(text: str) -> str:
 
 def _shorten(text: str) -> str:
     return text if len(text) <= _SHOWN_CHARS else f"{text[: _SHOWN_CHARS - 1]}…"
+
+
+_PATH_SEGMENT = re.compile(r"\[\d+\]|\.?[^.\[]+")
+
+
+def _shorten_path(path: str) -> str:
+    """A key path cut after its last whole segment that fits (``well.depth[0][0]…``)."""
+    if len(path) <= _SHOWN_CHARS:
+        return path
+    kept = ""
+    for segment in _PATH_SEGMENT.findall(path):
+        if len(kept) + len(segment) > _SHOWN_CHARS - 1:
+            break
+        kept += segment
+    return f"{kept or path[: _SHOWN_CHARS - 1]}…"
 
 
 # --- the node tree with paths and lines ------------------------------------------------------------
@@ -307,7 +324,7 @@ class _Value:
             if key not in allowed:
                 valid = ", ".join(sorted(allowed if listed is None else listed))
                 message = f"unknown key{_suggestion(key, allowed)}; valid keys: {valid}"
-                raise self.source.error(key_line, _shorten(path), message)
+                raise self.source.error(key_line, _shorten_path(path), message)
             if key in entries:
                 message = f"duplicate key (first given at line {entries[key].key_line})"
                 raise self.source.error(key_line, path, message)
@@ -394,8 +411,10 @@ def _optional(mapping: _Mapping, key: str, read: Callable[[_Value], float]) -> f
     return None if value is None else read(value)
 
 
-def _positive_of(dimension: Dimension, *, high: _Bound | None = None) -> Callable[[_Value], float]:
-    return lambda value: _positive(value, dimension, high=high)
+def _positive_of(
+    dimension: Dimension, *, low: _Bound | None = None, high: _Bound | None = None
+) -> Callable[[_Value], float]:
+    return lambda value: _positive(value, dimension, low=low, high=high)
 
 
 def _non_negative_of(dimension: Dimension, *, high: _Bound | None = None) -> Callable[[_Value], float]:
@@ -430,6 +449,7 @@ def _name(value: _Value) -> str:
 _FORCE = _Bound(limits.MAX_FORCE, "more than any rig can pull or push")
 _TORQUE = _Bound(limits.MAX_TORQUE, "more than any top drive can turn")
 _STIFFNESS = _Bound(limits.MAX_STIFFNESS, "stiffer than any spring")
+_SOFTEST = _Bound(limits.MIN_STIFFNESS, "softer than any spring")
 _DEPTH = _Bound(limits.MAX_MEASURED_DEPTH, "deeper than any well")
 _SPEED = _Bound(limits.MAX_SURFACE_SPEED, "faster than any surface equipment moves")
 
@@ -672,11 +692,11 @@ class _Column(NamedTuple):
     position: int  # 0-based index of the cell in a row
     cell: str
     rank: int
-    scale: float  # SI per unit of the column
+    units: tuple[str, ...]  # the unit texts the header gives (read once the column is chosen)
 
 
-def _survey_column(cell: str, index: int, *, where: str) -> tuple[str, _Column] | None:
-    """The survey quantity a header cell names and how to read it, or None for another column."""
+def _survey_column(cell: str, index: int) -> tuple[str, _Column] | None:
+    """The survey quantity a header cell names, or None for another column."""
     units = [text.strip() for text in _BRACKETED.findall(cell)]
     words = [word for word in _WORD_BREAKS.split(_BRACKETED.sub(" ", cell).strip().lower()) if word]
     name = " ".join(words)
@@ -687,25 +707,29 @@ def _survey_column(cell: str, index: int, *, where: str) -> tuple[str, _Column] 
     if name not in _SURVEY_NAMES:
         return None
     quantity, rank = _SURVEY_NAMES[name]
-    dimension = _SURVEY_DIMENSIONS[quantity]
     if quantity == _AZIMUTH:
         units = [unit for unit in units if unit.lower() not in _AZIMUTH_REFERENCES]
-    if len(units) > 1:
-        raise _SurveyProblem(f"{where}: column {cell.strip()!r} gives more than one unit ({', '.join(units)})")
-    unit = units[0].replace("°", "deg") if units and units[0] else None
-    cell_where = f"{where}: column {cell.strip()!r}"
+    return quantity, _Column(position=index, cell=cell.strip(), rank=rank, units=tuple(units))
+
+
+def _column_scale(quantity: str, column: _Column, *, where: str) -> float:
+    """SI per unit of a chosen column: its unit, else metres for md and degrees for the angles."""
+    dimension = _SURVEY_DIMENSIONS[quantity]
+    if len(column.units) > 1:
+        raise _SurveyProblem(f"{where}: column {column.cell!r} gives more than one unit ({', '.join(column.units)})")
+    unit = column.units[0].replace("°", "deg") if column.units and column.units[0] else None
+    cell_where = f"{where}: column {column.cell!r}"
     if unit is None:
-        scale = 1.0 if dimension is Dimension.LENGTH else parse_quantity(1.0, dimension, where=cell_where)
-    else:
-        scale = parse_quantity(f"1 {unit}", dimension, where=cell_where)
-    return quantity, _Column(position=index, cell=cell.strip(), rank=rank, scale=scale)
+        return 1.0 if dimension is Dimension.LENGTH else parse_quantity(1.0, dimension, where=cell_where)
+    return parse_quantity(f"1 {unit}", dimension, where=cell_where)
 
 
-def _survey_columns(header: Sequence[str], *, where: str) -> dict[str, _Column]:
-    """md, inclination and azimuth columns of a header row (each the best-ranked cell naming it)."""
+def _survey_columns(header: Sequence[str], *, where: str) -> dict[str, tuple[int, float]]:
+    """(cell index, SI per unit) of the md, inclination and azimuth columns of a header row, each the
+    best-ranked cell naming it (only the chosen cells' units are read: "MD, Depth (TVD)" is fine)."""
     columns: dict[str, _Column] = {}
     for index, cell in enumerate(header):
-        found = _survey_column(cell, index, where=where)
+        found = _survey_column(cell, index)
         if found is None:
             continue
         quantity, column = found
@@ -721,7 +745,10 @@ def _survey_columns(header: Sequence[str], *, where: str) -> dict[str, _Column]:
             f"{where}: header row lacks column {', '.join(missing)} (found columns {found_cells}); "
             'name them e.g. "MD (ft), Inc (deg), Azi (deg)" or "md [m], inclination, azimuth" (docs/survey.md)'
         )
-    return columns
+    return {
+        quantity: (columns[quantity].position, _column_scale(quantity, columns[quantity], where=where))
+        for quantity in _SURVEY_DIMENSIONS
+    }
 
 
 def _split_row(line: str, separator: str, *, where: str) -> list[str]:
@@ -763,14 +790,14 @@ def _survey_rows(text: str, *, where: str) -> list[tuple[int, _Station]]:
     for number, line in lines[1:]:
         cells = _split_row(line, separator, where=f"{where}:{number}")
         values = []
-        for quantity, column in columns.items():
-            cell = cells[column.position].strip() if column.position < len(cells) else ""
+        for quantity, (position, scale) in columns.items():
+            cell = cells[position].strip() if position < len(cells) else ""
             x = _survey_number(cell, separator)
             if x is None:
                 raise _SurveyProblem(f"{where}:{number}: {quantity} {_shorten(cell)!r} is not a number")
-            if not math.isfinite(x * column.scale):
+            if not math.isfinite(x * scale):
                 raise _SurveyProblem(f"{where}:{number}: {quantity} {_shorten(cell)!r} is not a finite number")
-            values.append(x * column.scale)
+            values.append(x * scale)
         by_name = dict(zip(columns, values, strict=True))
         rows.append((number, (by_name[_MD], by_name[_INCLINATION], by_name[_AZIMUTH])))
     return rows
@@ -965,7 +992,7 @@ def _section(kind: SectionKind, item: _Mapping, hole: _Hole) -> Section:
             material=material,
             weight=weight,
             stroke=_positive(item.require("stroke"), Dimension.LENGTH, high=_DEPTH),
-            stiffness=_positive(item.require("stiffness"), Dimension.STIFFNESS, high=_STIFFNESS),
+            stiffness=_positive(item.require("stiffness"), Dimension.STIFFNESS, low=_SOFTEST, high=_STIFFNESS),
         )
     return Section(kind=kind, name=name, length=length, od=od, id=inner, material=material, weight=weight)
 
@@ -1029,7 +1056,7 @@ def _bottom(value: _Value) -> BottomSpec:
     return BottomSpec(
         condition=condition,
         release_force=_optional(bottom, "release_force", _positive_of(Dimension.FORCE, high=_FORCE)),
-        stiffness=_optional(bottom, "stiffness", _positive_of(Dimension.STIFFNESS, high=_STIFFNESS)),
+        stiffness=_optional(bottom, "stiffness", _positive_of(Dimension.STIFFNESS, low=_SOFTEST, high=_STIFFNESS)),
         bit_torque=_optional(bottom, "bit_torque", _non_negative_of(Dimension.TORQUE, high=_TORQUE)),
         bit_stick=bit_stick,
     )
@@ -1039,7 +1066,10 @@ def _profile(value: _Value, read: Callable[[_Value], float]) -> tuple[Profile, t
     """``[[t, y], ...]`` with strictly increasing t (s) and y read by ``read``, and the y nodes."""
     points: list[tuple[float, float]] = []
     nodes: list[_Value] = []
-    for item in value.sequence(min_items=1):
+    items = value.sequence(min_items=1)
+    if len(items) > limits.MAX_PROFILE_POINTS:
+        raise value.error(f"{len(items):,} points, more than {limits.MAX_PROFILE_POINTS:,}", at_key=True)
+    for item in items:
         pair = item.sequence()
         if len(pair) != 2:
             raise item.error(f"expected a [time, value] pair, got {len(pair)} values")
@@ -1149,9 +1179,13 @@ def _friction(value: _Value) -> FrictionSpec:
 
 def _damping(value: _Value) -> DampingSpec:
     damping = value.mapping({"viscous", "stiffness_proportional"})
+    viscous = _Bound(limits.MAX_VISCOUS_DAMPING, "more than any fluid's drag")
+    beta = _Bound(limits.MAX_STIFFNESS_DAMPING, "more than an overdamped string needs")
     return DampingSpec(
-        viscous=_optional(damping, "viscous", _non_negative_of(Dimension.DAMPING)) or 0.0,
-        stiffness_proportional=_optional(damping, "stiffness_proportional", _non_negative_of(Dimension.TIME)) or 0.0,
+        viscous=_optional(damping, "viscous", _non_negative_of(Dimension.DAMPING, high=viscous)) or 0.0,
+        stiffness_proportional=_optional(
+            damping, "stiffness_proportional", _non_negative_of(Dimension.TIME, high=beta)
+        ) or 0.0,
     )
 
 
@@ -1265,7 +1299,10 @@ def _check_steps(
 
 def _refine(value: _Value, duration: float, *, dt: float) -> tuple[RefineWindow, ...]:
     windows: list[RefineWindow] = []
-    for item in value.sequence():
+    items = value.sequence()
+    if len(items) > limits.MAX_REFINE_WINDOWS:
+        raise value.error(f"{len(items):,} refine windows, more than {limits.MAX_REFINE_WINDOWS:,}", at_key=True)
+    for item in items:
         window = item.mapping({"from", "to", "dt"})
         start_value, end_value = window.require("from"), window.require("to")
         start = _non_negative(start_value, Dimension.TIME)
@@ -1286,7 +1323,10 @@ def _refine(value: _Value, duration: float, *, dt: float) -> tuple[RefineWindow,
 
 def _probes(value: _Value, string_length: float) -> tuple[tuple[Probe, _Value], ...]:
     probes = []
-    for item in value.sequence():
+    items = value.sequence()
+    if len(items) > limits.MAX_PROBES:
+        raise value.error(f"{len(items):,} probes, more than {limits.MAX_PROBES:,}", at_key=True)
+    for item in items:
         probe = item.mapping({"name", "md"})
         name = _name(probe.require("name"))
         md_value = probe.require("md")
@@ -1432,7 +1472,8 @@ def _scan(text: str, source: _Source) -> None:
         if not isinstance(event, yaml.NodeEvent):
             continue
         line = 1 if event.start_mark is None else int(event.start_mark.line) + 1
-        path = _shorten(_event_path(frames, event))
+        full_path = _event_path(frames, event)  # at most MAX_YAML_DEPTH segments
+        path = _shorten_path(full_path)
         tag = getattr(event, "tag", None)
         if tag is not None:
             shown = tag.replace(_TAG_PREFIX, "!!")
@@ -1453,7 +1494,7 @@ def _scan(text: str, source: _Source) -> None:
                 message = f"nested more than {limits.MAX_YAML_DEPTH} levels deep (a scenario needs about six)"
                 raise source.error(line, path, message)
             is_mapping = isinstance(event, yaml.MappingStartEvent)
-            frames.append(_Frame(path=path, is_mapping=is_mapping, anchor=event.anchor, start_count=count - 1))
+            frames.append(_Frame(path=full_path, is_mapping=is_mapping, anchor=event.anchor, start_count=count - 1))
 
 
 def _compose(text: str, source: _Source) -> yaml.Node:

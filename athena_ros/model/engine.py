@@ -14,7 +14,7 @@ jar/accelerator loads and applied torques.
 Each step iterates (model.md §3): solve axial and torsional → recompute
 tension, wall contact force and friction → check the discrete modes (jar and
 accelerator modes, a sliding node that would reverse within the step sticks,
-a stuck node whose hold reaction exceeds μ_s·N slips, the top-drive torque
+a run of stuck nodes whose summed hold reaction exceeds μ_s·ΣN slips, the top-drive torque
 limit, a ``stuck_until`` bottom breaking free) → solve again, until the
 displacement change is below the tolerance and no mode changed.  The
 iteration count is reported; hitting the cap flags non-convergence.
@@ -53,6 +53,36 @@ reaction that broke it free); the split between axial force and torque is
 the step and sticking a node that would reverse makes the law free of
 chatter.  Without a static coefficient (``friction.static`` omitted) the
 threshold to slip is μ_d·N: plain Coulomb friction with no stick-slip jump.
+A node touches the wall when N exceeds :attr:`Engine.contact_floor` (a
+numerical zero, 1e-9 of the heaviest node's weight).
+
+Breakaway is tested on stuck runs, not nodes (model.md §4 "Mesh independence").
+A stuck node is held by a hold spring, a numerical device 1e6 times stiffer
+than any element.  Between stuck nodes nothing moves, so the elements of a
+stuck stretch keep the forces they had when it stuck and any new load lands on
+the hold spring of the first stuck node it reaches: the static friction of a
+stuck stretch is statically indeterminate, and the hold springs resolve it in
+the worst way, all on one node.  Tested node by node, a stiff BHA then peels
+off one node at a time at μ_s·N_i above its dynamic drag, and its breakaway
+falls towards μ_d·ΣN·r as the elements shrink.  Physically the load spreads
+along the stretch over the load-transfer length ``ℓ ≈ sqrt(EA·δ/(μ_s·n))`` set
+by the contacts' tangential compliance (δ the presliding displacement, n the
+normal force per length); a stretch shorter than ℓ (a BHA, a tool string)
+mobilises its contacts together and breaks away as one body at μ_s·ΣN.  The
+soft-string model does not resolve δ, so it takes this rigid-body limit for
+every run of consecutive stuck nodes the string holds together
+(:func:`athena_ros.model.kernel.slipping_runs`): the run slips when the resultant of its summed
+hold reactions exceeds its summed capacity, and all its nodes slide against
+it.  The step's own solve then sorts out what moves with the load: a stiff run
+moves as one (its elements carry the load on within the step), while the far
+nodes of a flexible run, which feel only their own friction, reverse and stick
+again at once (the rule above), so a released cable still peels from its
+loaded end.  What the run test adds for a long flexible stretch is that, until
+its summed capacity is reached, it holds a load at its end that its first
+nodes could not hold alone: the rigid-body limit, an upper bound on the static
+hold of a stretch much longer than ℓ (docs/physics-notes.md, working tension
+down).  test_breakaway.py checks breakaway, stick-slip period and peak speed
+against the torsional pendulum at 100, 50 and 25 ft elements.
 """
 
 from __future__ import annotations
@@ -282,6 +312,9 @@ class Engine:
         self.mu_static = (friction.static if friction.static is not None else friction.dynamic) if friction else 0.0
         self.sticking_velocity = friction.sticking_velocity if friction else 0.0
         self.friction_on = friction is not None and self.mu_dynamic > 0.0
+        #: A node touches the wall (and can stick) when its normal force exceeds this numerical zero, N:
+        #: round-off of T·Δt̂ on a straight hole or of a weightless piece must not make a contact.
+        self.contact_floor = 1e-9 * max(float(np.max(np.abs(mesh.node_buoyed_weight))), 1e-300)
         self.stick_slip = friction is not None and friction.static is not None
 
         self.jar = self._jar_model()
@@ -404,7 +437,7 @@ class Engine:
         u = u0[None, :] - history * velocity
         theta = theta0[None, :] - history * turning
         friction_possible = self.friction_on and not steady
-        stuck = (normal > 0.0) & friction_possible
+        stuck = (normal > self.contact_floor) & friction_possible
         stuck[0] = False
         condition = scenario.bottom.condition
         bottom_axial = float(u0[-1]) if condition in (BottomCondition.STUCK, BottomCondition.STUCK_UNTIL) else None
@@ -646,6 +679,7 @@ class Engine:
             s[kernel.P_ACC_KA] = accel.spring_stiffness
             s[kernel.P_ACC_STROKE] = accel.stroke
         s[kernel.P_FAST] = self._fast_arithmetic
+        s[kernel.P_CONTACT_FLOOR] = self.contact_floor
         self._scalars = s
 
     def _load_state(self, state: State) -> None:

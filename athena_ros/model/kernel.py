@@ -214,6 +214,7 @@ P_ACC_KA = 47
 P_ACC_STROKE = 48
 P_BIT_REF = 49
 P_FAST = 50
+P_CONTACT_FLOOR = 53  # N: a node touches the wall above this normal force
 S_EVENTS = 64  # MAX_EVENTS × (code, time, value)
 SCALARS = S_EVENTS + 3 * MAX_EVENTS
 
@@ -744,23 +745,21 @@ def stick_slip(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatArra
                th1: FloatArray, dt: float, sliding: FloatArray) -> bool:
     """Stick-slip within the iteration (model.md §4); True if a node changed state.
 
-    A sliding node whose velocity along its sliding direction,
-    ``v·d_ax + ω·r·d_tan`` with ``v = (u − u_{j−1})/dt``, turned negative (it
-    would reverse within the step) sticks at its start-of-step position.  A
-    node stuck before this step slips when its hold reaction
-    ``sqrt(F_ax² + (T/r)²)`` exceeds ``μ_s·N``; its friction then opposes that
-    reaction's direction.  Node 0 (the surface) never sticks.
+    A sliding node in contact (``N > P_CONTACT_FLOOR``) whose velocity along its
+    sliding direction, ``v·d_ax + ω·r·d_tan`` with ``v = (u − u_{j−1})/dt``, turned
+    negative (it would reverse within the step) sticks at its start-of-step
+    position.  Nodes stuck before this step are tested by runs
+    (:func:`slipping_runs`).  Node 0 (the surface) never sticks.
     """
     stuck, stuck_now = nodes[R_STUCK], nodes[R_STUCK_NOW]
     stick_u, stick_t = nodes[R_STICK_U], nodes[R_STICK_T]
     d_ax, d_tan, normal = nodes[R_DIR_AX], nodes[R_DIR_TAN], nodes[R_NORMAL]
     radius, active = nodes[R_RADIUS], nodes[R_ACTIVE]
-    hold, hold_t, mu_s = s[P_HOLD_AX], s[P_HOLD_TO], s[P_MU_S]
-    reference = s[P_FAST] == 0.0
+    floor = s[P_CONTACT_FLOOR]
     changed = False
     any_old = False
     for i in range(1, u.size):
-        if sliding[i] != 0.0 and normal[i] > 0.0 and abs(d_ax[i]) + abs(d_tan[i]) > 0:
+        if sliding[i] != 0.0 and normal[i] > floor and abs(d_ax[i]) + abs(d_tan[i]) > 0:
             v = (u[i] - u1[i]) / dt
             vt = (theta[i] - th1[i]) / dt * radius[i] * active[i]
             if v * d_ax[i] + vt * d_tan[i] < 0.0:
@@ -773,19 +772,78 @@ def stick_slip(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatArra
             any_old = True
     if not any_old:
         return changed
-    for i in range(1, u.size):
+    if slipping_runs(nodes, s, u, theta):
+        changed = True
+    return changed
+
+
+@numba.njit(cache=True, nogil=True)
+def slipping_runs(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatArray) -> bool:
+    """Breakaway of stuck runs (model.md §4 "Mesh independence", engine.py docstring); True if one slipped.
+
+    A run is a maximal set of consecutive nodes stuck before this step that the
+    string holds together: every element between them, except a jar in free
+    travel or an accelerator on its spring.  It is loaded by the sums of its
+    hold reactions ``F = Σ K_hold·(u_stick − u)``, ``T = Σ K_hold,r·(θ_stick − θ)``
+    and holds them by static friction μ_s·N_i at radius r_i; as one body it slips when
+
+        sqrt(F² + (T/r̄)²) > μ_s·Σ N_i,    r̄ = Σ N_i·r_i / Σ N_i
+
+    (r̄ the plain mean radius where ΣN = 0), and each of its nodes then slides
+    in the direction ``−(F, T·r_i/r̄²)`` normalised.  Sums run in node order
+    from 0 (the arithmetic of numpy's bincount in version 1).
+    """
+    stuck, stuck_now = nodes[R_STUCK], nodes[R_STUCK_NOW]
+    stick_u, stick_t = nodes[R_STICK_U], nodes[R_STICK_T]
+    d_ax, d_tan, normal = nodes[R_DIR_AX], nodes[R_DIR_TAN], nodes[R_NORMAL]
+    radius, active = nodes[R_RADIUS], nodes[R_ACTIVE]
+    hold, hold_t, mu_s = s[P_HOLD_AX], s[P_HOLD_TO], s[P_MU_S]
+    reference = s[P_FAST] == 0.0
+    n1 = u.size
+    cut_jar = -1
+    if s[P_JAR_E] >= 0 and s[S_JAR_STATE] != JAR_NONE and s[S_JAR_STATE] != JAR_LATCHED \
+            and s[S_JAR_FREE] != 0.0:
+        cut_jar = int(s[P_JAR_E])
+    cut_acc = int(s[P_ACC_E]) if s[P_ACC_E] >= 0 and s[S_ACCEL] == 1.0 else -1
+    changed = False
+    i = 1
+    while i < n1:
         if stuck[i] == 0.0 or stuck_now[i] != 0.0:
+            i += 1
             continue
-        h_ax = hold * (stick_u[i] - u[i])
-        h_rot = hold_t * (stick_t[i] - theta[i]) * active[i]
-        h_tan = h_rot / radius[i] if radius[i] > 0 else 0.0
-        load = _hypot(h_ax, h_tan, reference)
-        if load > mu_s * normal[i]:
-            stuck[i] = 0.0
-            safe = load if load > 0 else 1.0
-            d_ax[i] = -h_ax / safe
-            d_tan[i] = -h_tan / safe
-            changed = True
+        first = i
+        force = 0.0
+        torque = 0.0
+        total_normal = 0.0
+        moment = 0.0
+        radii = 0.0
+        while True:
+            force += hold * (stick_u[i] - u[i])
+            torque += hold_t * (stick_t[i] - theta[i]) * active[i]
+            total_normal += normal[i]
+            moment += normal[i] * radius[i]
+            radii += radius[i]
+            nxt = i + 1
+            if nxt >= n1 or stuck[nxt] == 0.0 or stuck_now[nxt] != 0.0 or i == cut_jar or i == cut_acc:
+                break
+            i = nxt
+        last = i
+        i += 1
+        r_mean = moment / total_normal if total_normal > 0 else 0.0
+        if not r_mean > 0.0:
+            r_mean = radii / (last - first + 1)
+        tangential = torque / r_mean if r_mean > 0 else 0.0
+        if not _hypot(force, tangential, reference) > mu_s * total_normal:
+            continue
+        changed = True
+        for k in range(first, last + 1):
+            axial = -force
+            tan = -(tangential * radius[k] / r_mean) if r_mean > 0 else -0.0
+            norm = _hypot(axial, tan, reference)
+            safe = norm if norm > 0.0 else 1.0
+            stuck[k] = 0.0
+            d_ax[k] = axial / safe
+            d_tan[k] = tan / safe
     return changed
 
 
@@ -963,7 +1021,7 @@ def after_step(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatArra
         if speed > 0:
             d_ax[i] = v / speed
             d_tan[i] = vt / speed
-        if vstick > 0 and i > 0 and speed < vstick and normal[i] > 0.0:
+        if vstick > 0 and i > 0 and speed < vstick and normal[i] > s[P_CONTACT_FLOOR]:
             stuck[i] = 1.0
             stick_u[i] = u[i]
             stick_t[i] = theta[i]
