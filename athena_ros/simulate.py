@@ -182,9 +182,8 @@ def simulate(
     for t, dt in step_times(solver):
         engine.step(dt, surface_command(scenario, t))
         steps += 1
-        state = engine.state
-        max_iter = max(max_iter, state.iterations)
-        if not state.converged:
+        max_iter = max(max_iter, engine.iterations)  # not engine.state: that copies the whole state
+        if not engine.converged:
             nonconverged += 1
         if t >= next_output - 1e-6 * dt or (t >= solver.duration and t > sampler.rows[-1].time):
             sampler.add(engine.snapshot(), commanded_velocity(t), commanded_rotary(t))

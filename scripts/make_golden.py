@@ -17,8 +17,15 @@ coupled stick-slip at the bench's sizes), and stores for each one
   :data:`PROFILE_ROWS` samples;
 * the events (time, kind) and the run's step statistics.
 
+Two sets are kept.  ``test/data/golden/``: the *reference*, what the
+pure-Python engine of main computed (version 1's arithmetic; ``--exact``
+regenerates it with the kernel's exact path, which reproduces it, or run the
+script in a worktree of main).  ``test/data/golden/fast/``: what the default
+engine (the fast arithmetic, kernel.py "Arithmetic") computes (``--fast``).
+
 ``test/test_golden.py`` re-runs each case and compares (1e-9 of each signal's
-range).  The golden files are what the engine computed when they were made:
+range): the exact path against the reference, the default engine against
+the fast set, and the two paths against each other to a physics tolerance.  The golden files are what the engine computed when they were made:
 a change that is meant to change results regenerates them in a commit that
 says why (``--check`` reports the largest deviations without writing).
 """
@@ -62,6 +69,8 @@ from athena_ros.scenario import load_scenario  # noqa: E402
 from athena_ros.simulate import SimulationResult, simulate  # noqa: E402
 
 GOLDEN_DIR = ROOT / "test" / "data" / "golden"
+#: The default (fast-arithmetic) engine's outputs.
+GOLDEN_FAST_DIR = GOLDEN_DIR / "fast"
 #: Profiles (samples × nodes) are kept at this many samples at most, evenly spaced.
 PROFILE_ROWS = 20
 #: Test tolerance: a channel matches when |new − golden| ≤ RELATIVE·(its range over the run).
@@ -251,14 +260,25 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--check", action="store_true", help="compare with the stored files, write nothing")
     parser.add_argument("--only", nargs="*", help="case names (default: all)")
+    which = parser.add_mutually_exclusive_group()
+    which.add_argument("--exact", action="store_true",
+                       help="the reference set with Engine(fast_arithmetic=False) (default: the default engine)")
+    which.add_argument("--fast", action="store_true", help="the default engine's set, test/data/golden/fast")
     args = parser.parse_args(argv)
     cases = golden_cases()
     names = args.only or list(cases)
-    GOLDEN_DIR.mkdir(parents=True, exist_ok=True)
+    folder = GOLDEN_FAST_DIR if args.fast else GOLDEN_DIR
+    folder.mkdir(parents=True, exist_ok=True)
     failed = 0
     for name in names:
-        data = record(simulate(cases[name]()))
-        path = GOLDEN_DIR / f"{name}.npz"
+        scenario = cases[name]()
+        if args.exact:
+            from athena_ros.model.engine import Engine
+
+            data = record(simulate(scenario, engine=Engine(scenario, fast_arithmetic=False)))
+        else:
+            data = record(simulate(scenario))
+        path = folder / f"{name}.npz"
         if args.check:
             with np.load(path) as stored:
                 problems = compare(dict(stored), data)

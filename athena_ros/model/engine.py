@@ -260,13 +260,17 @@ class Event:
 class Engine:
     """The string model of one scenario, stepped by the caller (``simulate`` or the live twin)."""
 
-    def __init__(self, scenario: Scenario, *, fast_arithmetic: bool = False) -> None:
+    def __init__(self, scenario: Scenario, *, fast_arithmetic: bool = True) -> None:
         """Set the model of ``scenario`` up at t = 0.
 
-        ``fast_arithmetic``: step with the chunked tri-diagonal solve and
-        ``sqrt(a² + b²)`` for hypot (kernel.py "Arithmetic"): the same model to
-        rounding, several times faster on long strings, but not bit-identical
-        to the golden outputs (stick-slip runs diverge from them in detail).
+        ``fast_arithmetic`` (the default): step with :func:`kernel.step_fast`
+        (cached static matrices, factorisations kept while the holds and modes
+        stay, fused substitutions, the skipped redundant iteration; kernel.py
+        "Arithmetic"): the same model to rounding and within the solver
+        tolerance.  ``False``: :func:`kernel.step`, version 1's arithmetic,
+        which reproduces main's pure-Python engine (the reference golden
+        outputs) to 1e-9; a stick-slip run diverges between the two in detail
+        (thresholds), not in its statistics (test_golden.py).
         """
         self.scenario = scenario
         self._fast_arithmetic = fast_arithmetic
@@ -634,6 +638,17 @@ class Engine:
         self._nodes = nodes
         # The contact pieces of each node's share of hole (contact.py): (a_p, Δt̂_p) rows.
         self._pieces = np.ascontiguousarray(np.hstack([contact.piece_weight_normal, contact.piece_delta_tangent]))
+        # The same pieces for the fast path: each node's first as rows, the others as (node, a, Δt̂) rows.
+        counts = np.diff(np.append(contact.piece_offset, self._pieces.shape[0]))
+        slots = np.zeros((6, n1))
+        has = counts > 0
+        slots[:, has] = self._pieces[contact.piece_offset[has]].T
+        extra = [np.concatenate([[float(i)], self._pieces[contact.piece_offset[i] + k]])
+                 for i in range(n1) for k in range(1, int(counts[i]))]
+        self._slots = slots
+        self._extra = np.array(extra, dtype=float).reshape(-1, 7)
+        ei = contact.bending_stiffness
+        nodes[kernel.R_BQ] = np.divide(contact.clearance * contact.node_length, ei, out=np.zeros(n1), where=ei > 0)
         index = np.zeros(kernel.I_PIECES + n1 + 1, dtype=np.int64)
         index[kernel.I_PIECES:kernel.I_PIECES + n1] = contact.piece_offset
         index[-1] = self._pieces.shape[0]
@@ -680,6 +695,7 @@ class Engine:
             s[kernel.P_ACC_STROKE] = accel.stroke
         s[kernel.P_FAST] = self._fast_arithmetic
         s[kernel.P_CONTACT_FLOOR] = self.contact_floor
+        s[kernel.P_RMAX1] = 1.0 + float(np.max(mesh.node_radius))
         self._scalars = s
 
     def _load_state(self, state: State) -> None:
@@ -719,6 +735,9 @@ class Engine:
         s[kernel.S_BOT_TQ] = state.bottom_torque
         s[kernel.S_ITER] = state.iterations
         s[kernel.S_CONV] = state.converged
+        s[kernel.S_DIRTY] = 1.0
+        s[kernel.S_NCUR] = 0.0
+        s[kernel.S_WKEY:kernel.S_WKEY + 8] = math.nan
         self._state_view = None
 
     def _rows(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
@@ -829,7 +848,10 @@ class Engine:
             surface_position = float(s[kernel.S_SURF_POS])
         rotary = command.rotary_speed if command.rotary_speed is not None else 0.0
         w = self._weights(dt, float(s[kernel.S_DT1]), float(s[kernel.S_DT2]))
-        bad = kernel.step(self._nodes, self._pieces, self._index, s, w, dt, surface_position, rotary)
+        if self._fast_arithmetic:
+            bad = kernel.step_fast(self._nodes, self._slots, self._extra, self._index, s, w, dt, surface_position, rotary)
+        else:
+            bad = kernel.step(self._nodes, self._pieces, self._index, s, w, dt, surface_position, rotary)
         self._state_view = None
         self._last_dt = dt
         if s[kernel.S_NEV]:

@@ -26,7 +26,7 @@ One step (:func:`step`) is, with c, d the scheme weights (schemes.py):
    ``R = W − M·Σc_k·u − B·Σd_k·u`` (torsion: ``J``, ``B_r``, no weight);
 3. iterate (:func:`iterate`): normal force N(T) (:func:`normal_force`), friction,
    the holds (:func:`assemble_axial`, :func:`assemble_torsion`), one solve of each
-   system (:func:`solve`), tension and torque, then the discrete modes
+   system (:func:`solve_systems`), tension and torque, then the discrete modes
    (:func:`jar_adjust`, :func:`accelerator_mode`, the top-drive limit, a
    ``stuck_until`` bottom) and stick-slip (:func:`stick_slip`), until nothing
    changed and the displacement moved less than the tolerance (a linear model:
@@ -40,21 +40,40 @@ an assembled matrix is compared with the factored one and re-factored only from
 its first changed row (a stuck/slip change or a jar/accelerator mode change is
 a local update; with a fixed dt and no change the step only substitutes).
 
-Arithmetic.  By default every quantity is evaluated in the floating-point
-order of the numpy engine of version 1 (the serial Thomas solve with its
-divisions, ``hypot``, numpy's order of the 3-vector norm), so the golden
-outputs are reproduced bit for bit: the hook load is a hold-spring reaction
+Arithmetic.  Two step functions compute the same model.  :func:`step` (``P_FAST =
+0``, ``Engine(..., fast_arithmetic=False)``) evaluates every quantity in the
+floating-point order of the numpy engine of version 1 (the serial Thomas solve
+with its divisions, ``hypot``, numpy's order of the 3-vector norm), so main's
+pure-Python engine's golden outputs are reproduced to 1e-9 of range: the proof
+that the port is faithful.  The hook load is a hold-spring reaction
 ``K_hold·(u₀ − u_surface)`` (a difference of nearly equal displacements times
 ~1e12 N/m) and stick-slip decisions are thresholds, so any re-association
 moves the hook load by ~1e-7 of its range and makes stick-slip runs diverge in
-detail (measured: O(1) differences in ``topdrive_stall_l_well``); 1e-9 of range
-is only reachable with the same arithmetic.  ``P_FAST = 1`` (``Engine(...,
-fast_arithmetic=True)``) runs the Thomas recurrences as :data:`CHUNKS`
-independent chains joined by their products (:func:`solve`) with products by
-stored reciprocals instead of divisions, and ``sqrt(a² + b²)`` for hypot: the
-same model to rounding, meant for forecasts and ensembles; a serial Thomas
-solve is a dependency chain of ~30 cycles per node (multiply, subtract,
-divide, then multiply, subtract back), which bounds the exact path.
+detail (measured: O(1) differences in ``topdrive_stall_l_well``, and the exact
+path itself diverges as much when dt changes by 1e-12).
+
+:func:`step_fast`, the default (lead's decision, issue 9: the speed targets need
+it), is arranged for speed and keeps its own golden outputs
+(test/data/golden/fast; test_golden.py also checks it against the exact path:
+sample by sample on smooth cases, statistics on stick-slip ones):
+
+* the static diagonal, bands and history coefficients ``α_k = M·c_k + B·d_k``
+  are cached per step history (:func:`prepare_static`); holds and modes enter
+  the matrices only when they change (``S_DIRTY``: a stick, slip, mode or top
+  drive change, a new dt), and only then is anything factored
+  (:func:`prepare_matrices`, re-using the rows above the first change);
+* an iteration is one vectorised right-hand side (:func:`rhs_fast`), the
+  substitutions of both systems in the same loops with stored reciprocals
+  (:func:`substitute`: multiply-adds, no divisions), the forces, and
+  branch-free counting passes (reversals, the convergence test);
+* the normal force is a branch-free pass over each node's first contact piece
+  plus a short list of further pieces (:func:`normal_fast`);
+* the redundant iteration is skipped: when nothing changed, no node is stuck
+  and no threshold is within reach, the next iteration is bound to move less
+  than the tolerance (:func:`iterate_fast`), so the step ends and the new N
+  it computed for that bound is what the next step starts from;
+* ``sqrt`` of a sum of squares for hypot, ``fastmath`` contraction and
+  re-association in the loops (never ``nnan`` where finiteness is checked).
 """
 
 from __future__ import annotations
@@ -68,8 +87,6 @@ from numpy.typing import NDArray
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
-#: The Thomas recurrences run as this many independent chains (latency hiding); fewer for short strings.
-CHUNKS = 8
 #: Rows in each history ring: u_{j−1}, u_{j−2}, u_{j−3} and two iterates of u_j.
 RING = 5
 #: Room for this many events per step (a step has at most a handful).
@@ -143,9 +160,28 @@ R_RHS_R = next(_rows)
 R_STUCK_NOW = next(_rows)
 R_SLIDING = next(_rows)  # 1.0 where the node slid at the start of the iteration
 R_RADD = next(_rows)  # jar/accelerator loads r0 (only their nodes are used)
+# the fast path (:func:`step_fast`): per-dt static parts, per-matrix hold terms, scratch
+R_SD_A = next(_rows)  # static axial diagonal K + c₀·M + d₀·B (+ β·K, spring), per weights
+R_SL_A = next(_rows)  # static axial lower/upper bands (K + d₀·β·K)
+R_SU_A = next(_rows)
+R_SD_T = next(_rows)  # static torsional diagonal and bands
+R_SL_T = next(_rows)
+R_SU_T = next(_rows)
+R_AL1 = next(_rows)  # axial history coefficients α_k = m·c_k + b·d_k (k = 1..3)
+R_AL2 = next(_rows)
+R_AL3 = next(_rows)
+R_TA1 = next(_rows)  # torsional (J·c_k + b_r·d_k)·active
+R_TA2 = next(_rows)
+R_TA3 = next(_rows)
+R_HC_A = next(_rows)  # hold terms K_hold·u_stick of the current matrix (axial)
+R_HC_T = next(_rows)  # (torsional, times active)
+R_HIST_A = next(_rows)  # the step's fixed right-hand side W − Σα_k·u_{j−k} (axial)
+R_HIST_T = next(_rows)  # (torsional)
+R_BQ = next(_rows)  # buckling factor r_c·ΔL/EI (contact.py)
+R_NSCR = next(_rows)  # scratch of the normal-force pass
 # factorisations: the factored matrix (lower, diag, upper) and its factors
-FACTOR_ROWS = 8
-F_L, F_D, F_U, F_IB, F_H, F_G, F_HP, F_GP = range(FACTOR_ROWS)
+FACTOR_ROWS = 6
+F_L, F_D, F_U, F_IB, F_H, F_G = range(FACTOR_ROWS)
 R_FAX = next(_rows)
 for _ in range(FACTOR_ROWS - 1):
     next(_rows)
@@ -215,8 +251,17 @@ P_ACC_STROKE = 48
 P_BIT_REF = 49
 P_FAST = 50
 P_CONTACT_FLOOR = 53  # N: a node touches the wall above this normal force
+S_DIRTY = 54  # fast path: 1.0 when the matrices must be re-assembled (holds, modes, dt changed)
+S_NCUR = 55  # fast path: 1.0 when R_NORMAL is N of the stored tension (the last prediction)
+S_MARGIN_A = 56  # fast path: min_i(d_i − |l_i| − |u_i|) of the factored axial matrix (≤ 0: no bound)
+S_MARGIN_T = 57
+S_BITD = 58  # fast path: the bit damping the torsional matrix was assembled with
+S_NSTUCK = 59  # fast path: nodes stuck at the start of the step
+S_HCT_LAST = 60  # fast path: the bottom node's torsional hold term of the factored matrix
+P_RMAX1 = 61  # 1 + the largest contact radius, m (how far a change of u, θ by δ moves v·d·dt: ≤ δ·(1 + r))
 S_EVENTS = 64  # MAX_EVENTS × (code, time, value)
-SCALARS = S_EVENTS + 3 * MAX_EVENTS
+S_WKEY = S_EVENTS + 3 * MAX_EVENTS  # fast path: the 8 scheme weights of R_SD_* (NaN: none)
+SCALARS = S_WKEY + 8
 
 # jar states (codes of elements.JarState)
 JAR_NONE, JAR_LATCHED, JAR_FIRING, JAR_OPEN, JAR_CLOSED = 0, 1, 2, 3, 4
@@ -409,21 +454,13 @@ def normal_force(nodes: FloatArray, pieces: FloatArray, index: IntArray, i: int,
 
 
 @numba.njit(cache=True, nogil=True)
-def _chunking(n: int) -> tuple[int, int]:
-    """(chunks, chunk length) for n unknowns."""
-    chunks = CHUNKS if n >= 4 * CHUNKS else 1
-    return chunks, (n + chunks - 1) // chunks
-
-
-@numba.njit(cache=True, nogil=True)
 def factorize(f: FloatArray, lo: FloatArray, di: FloatArray, up: FloatArray) -> None:
-    """LU of the tri-diagonal (lo, di, up) into ``f`` (rows F_*), re-using rows before the first change.
+    """LU of the tri-diagonal (lo, di, up) into ``f`` (rows F_*) for :func:`substitute`, from the first change.
 
-    Thomas: ``β₀ = d₀``, ``β_i = d_i − l_i·c_{i−1}``, ``c_i = u_i/β_i``.  The solve's
-    recurrences are ``y_i = r_i/β_i + h_i·y_{i−1}`` (h_i = −l_i/β_i) and
-    ``x_i = y_i + g_i·x_{i+1}`` (g_i = −c_i); per chunk of :data:`CHUNKS` the
-    running products of h (from the chunk's top) and g (from its bottom) are
-    kept, which join the chunks in :func:`solve`.
+    Thomas: ``β₀ = d₀``, ``β_i = d_i − l_i·c_{i−1}``, ``c_i = u_i/β_i``, stored as
+    ``1/β_i`` (F_IB), ``h_i = −l_i/β_i`` (F_H) and ``g_i = −c_i`` (F_G), so that the
+    substitutions are ``y_i = r_i·(1/β_i) + h_i·y_{i−1}`` and ``x_i = y_i + g_i·x_{i+1}``.
+    β_i depends only on rows ≤ i: the rows above the first changed one are kept.
     """
     n = di.size
     first = n
@@ -433,8 +470,6 @@ def factorize(f: FloatArray, lo: FloatArray, di: FloatArray, up: FloatArray) -> 
             break
     if first == n:
         return
-    chunks, m = _chunking(n)
-    first = (first // m) * m  # re-factor whole chunks (their products)
     for i in range(first, n):
         f[F_L, i] = lo[i]
         f[F_D, i] = di[i]
@@ -447,69 +482,6 @@ def factorize(f: FloatArray, lo: FloatArray, di: FloatArray, up: FloatArray) -> 
         f[F_H, i] = -lo[i] / beta
         f[F_G, i] = -c
         c_prev = c
-    for j in range(first // m, chunks):
-        start, stop = j * m, min((j + 1) * m, n)
-        product = 1.0
-        for i in range(start, stop):
-            product *= f[F_H, i]
-            f[F_HP, i] = product
-        product = 1.0
-        for i in range(stop - 1, start - 1, -1):
-            product *= f[F_G, i]
-            f[F_GP, i] = product
-
-
-@numba.njit(cache=True, nogil=True)
-def solve(f: FloatArray, rhs: FloatArray, x: FloatArray) -> None:
-    """x with A·x = rhs for the matrix factored in ``f``: the Thomas substitutions in chunks.
-
-    Forward ``y_i = r_i/β_i + h_i·y_{i−1}``: each chunk runs from y = 0 above it
-    (independent chains), then ``y_i += H_i·y_{top−1}`` with H_i the product of
-    h from the chunk's top to i joins them.  Backward ``x_i = y_i + g_i·x_{i+1}``
-    likewise from the bottom of each chunk, joined by the products of g.
-    """
-    n = rhs.size
-    chunks, m = _chunking(n)
-    ib, h, g, hp, gp = f[F_IB], f[F_H], f[F_G], f[F_HP], f[F_GP]
-    # forward, chunk-local
-    for j in range(chunks):
-        i = j * m
-        if i < n:
-            x[i] = rhs[i] * ib[i]
-    for k in range(1, m):
-        for j in range(chunks):
-            i = j * m + k
-            if i < n:
-                x[i] = rhs[i] * ib[i] + h[i] * x[i - 1]
-    # join: the last y of each chunk, top to bottom
-    carry = 0.0
-    for j in range(chunks):
-        last = min((j + 1) * m, n) - 1
-        x[last] += hp[last] * carry
-        carry = x[last]
-    # correct the rest of each chunk (by the true y above it) and run the backward chains
-    for j in range(chunks):
-        start, stop = j * m, min((j + 1) * m, n)
-        above = x[start - 1] if j > 0 else 0.0
-        for i in range(start, stop - 1):
-            x[i] += hp[i] * above
-    for k in range(m - 2, -1, -1):
-        for j in range(chunks):
-            i = j * m + k
-            stop = min((j + 1) * m, n)
-            if i < stop - 1:
-                x[i] += g[i] * x[i + 1]
-    carry = 0.0
-    for j in range(chunks - 1, -1, -1):
-        start, stop = j * m, min((j + 1) * m, n)
-        if start < n:
-            x[start] += gp[start] * carry
-            carry = x[start]
-    for j in range(chunks):
-        start, stop = j * m, min((j + 1) * m, n)
-        below = x[stop] if stop < n else 0.0
-        for i in range(start + 1, stop):
-            x[i] += gp[i] * below
 
 
 @numba.njit(cache=True, nogil=True)
@@ -848,18 +820,10 @@ def slipping_runs(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatA
 
 
 @numba.njit(cache=True, nogil=True)
-def solve_systems(nodes: FloatArray, u_next: FloatArray, th_next: FloatArray, rotation: bool,
-                  fast: bool) -> None:
-    """Factor (where changed) and solve the axial and, with rotation, the torsional system."""
+def solve_systems(nodes: FloatArray, u_next: FloatArray, th_next: FloatArray, rotation: bool) -> None:
+    """Factor (where changed) and solve the axial and, with rotation, the torsional system (exact path)."""
     fa = nodes[R_FAX:R_FAX + FACTOR_ROWS]
     ft = nodes[R_FTO:R_FTO + FACTOR_ROWS]
-    if fast:
-        factorize(fa, nodes[R_LO], nodes[R_DI], nodes[R_UP])
-        solve(fa, nodes[R_RHS], u_next)
-        if rotation:
-            factorize(ft, nodes[R_T_L], nodes[R_DI_T], nodes[R_T_U])
-            solve(ft, nodes[R_RHS_R], th_next)
-        return
     factorize_exact(fa, nodes[R_LO], nodes[R_DI], nodes[R_UP])
     if rotation:
         factorize_exact(ft, nodes[R_T_L], nodes[R_DI_T], nodes[R_T_U])
@@ -884,7 +848,6 @@ def iterate(nodes: FloatArray, pieces: FloatArray, index: IntArray, s: FloatArra
     rotation = s[P_ROTATION] != 0.0
     friction = s[P_FRICTION] != 0.0
     linear = s[P_LINEAR] != 0.0
-    fast = s[P_FAST] != 0.0
     tol = s[P_TOL]
     limit = s[P_LIMIT]
     u1 = nodes[R_U + index[I_RING_U]]
@@ -918,7 +881,7 @@ def iterate(nodes: FloatArray, pieces: FloatArray, index: IntArray, s: FloatArra
             row_t = free_t[(iterations - 1) % 2]
             th_next = nodes[R_T + row_t]
             assemble_torsion(nodes, s, d0, bit_damping)
-        solve_systems(nodes, u_next, th_next, rotation, fast)
+        solve_systems(nodes, u_next, th_next, rotation)
         change = 0.0
         for i in range(n1):
             change = max(change, abs(u_next[i] - u[i]))
@@ -969,19 +932,9 @@ def iterate(nodes: FloatArray, pieces: FloatArray, index: IntArray, s: FloatArra
 
 
 @numba.njit(cache=True, nogil=True)
-def after_step(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatArray, u1: FloatArray,
-               th1: FloatArray, dt: float, t: float, surface_position: float, rotary_command: float) -> None:
-    """The converged step's reactions and events (model.md §4–§5).
-
-    Hook load ``K_hold·(u₀ − u_surface)``; surface torque ``K_hold·(θ_surface − θ₀)``
-    in speed control, the limit torque in torque limit, 0 if node 0 carries
-    none.  The jar fires, strikes or re-cocks on the step's tension; the top
-    drive returns to speed control once the surface turns at the commanded
-    speed again (and follows θ₀ while limited).  Sliding nodes take their
-    direction of motion ``(v, ω·r)/|·|``; a sliding node slower than the
-    sticking velocity (two-point difference) sticks where it is.
-    """
-    n1 = u.size
+def surface_events(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatArray, th1: FloatArray,
+                   dt: float, t: float, surface_position: float, rotary_command: float) -> None:
+    """Surface reactions, jar events and the top drive's return to speed control (:func:`after_step`)."""
     rotation = s[P_ROTATION] != 0.0
     s[S_HOOK] = s[P_HOLD_AX] * (u[0] - surface_position)
     if not (rotation and nodes[R_ACTIVE, 0] != 0.0):
@@ -1005,6 +958,23 @@ def after_step(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatArra
             _event(s, EV_SPEED_CONTROL, t, 0.0)
     if rotation and s[S_TD_LIMIT] != 0.0:
         s[S_SURF_ANG] = theta[0]
+
+
+@numba.njit(cache=True, nogil=True)
+def after_step(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatArray, u1: FloatArray,
+               th1: FloatArray, dt: float, t: float, surface_position: float, rotary_command: float) -> None:
+    """The converged step's reactions and events (model.md §4–§5).
+
+    Hook load ``K_hold·(u₀ − u_surface)``; surface torque ``K_hold·(θ_surface − θ₀)``
+    in speed control, the limit torque in torque limit, 0 if node 0 carries
+    none.  The jar fires, strikes or re-cocks on the step's tension; the top
+    drive returns to speed control once the surface turns at the commanded
+    speed again (and follows θ₀ while limited).  Sliding nodes take their
+    direction of motion ``(v, ω·r)/|·|``; a sliding node slower than the
+    sticking velocity (two-point difference) sticks where it is.
+    """
+    n1 = u.size
+    surface_events(nodes, s, u, theta, th1, dt, t, surface_position, rotary_command)
     if s[P_FRICTION] == 0.0:
         return
     stuck, stick_u, stick_t = nodes[R_STUCK], nodes[R_STICK_U], nodes[R_STICK_T]
@@ -1053,6 +1023,39 @@ def bottom_loads(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatAr
 
 
 @numba.njit(cache=True, nogil=True)
+def bit_stick_events(s: FloatArray, t: float, theta_bottom: float) -> None:
+    """Bit stick and release (model.md §5): from ``at`` the bit is held at its angle, until ``release_at``."""
+    stick_at, release_at = s[P_STICK_AT], s[P_STICK_RELEASE]
+    if not math.isnan(stick_at):
+        if stick_at <= t and (math.isnan(release_at) or t < release_at):
+            if math.isnan(s[S_BOT_ANG]):
+                s[S_BOT_ANG] = theta_bottom
+                _event(s, EV_BIT_STICK, t, 0.0)
+        elif not math.isnan(release_at) and t >= release_at and not math.isnan(s[S_BOT_ANG]) \
+                and s[P_BOTTOM_STUCK] == 0.0:
+            s[S_BOT_ANG] = math.nan
+            _event(s, EV_BIT_RELEASE, t, 0.0)
+
+
+@numba.njit(cache=True, nogil=True)
+def _commit(index: IntArray, s: FloatArray, cur_u: int, cur_t: int, t: float, dt: float,
+            surface_position: float) -> None:
+    """The final iterate becomes u_j; the ring shifts (u_{j−3} and the other spare become free)."""
+    for ring, final in ((I_RING_U, cur_u), (I_RING_T, cur_t)):
+        old0, old1, old2, old3, old4 = (index[ring], index[ring + 1], index[ring + 2], index[ring + 3],
+                                        index[ring + 4])
+        index[ring] = final
+        index[ring + 1] = old0
+        index[ring + 2] = old1
+        index[ring + 3] = old2
+        index[ring + 4] = old3 if old3 != final else old4
+    s[S_TIME] = t
+    s[S_DT2] = s[S_DT1]
+    s[S_DT1] = dt
+    s[S_SURF_POS] = surface_position
+
+
+@numba.njit(cache=True, nogil=True)
 def step(nodes: FloatArray, pieces: FloatArray, index: IntArray, s: FloatArray, w: FloatArray,
          dt: float, surface_position: float, rotary_command: float) -> int:
     """Advance the model by dt in place; returns 0, or 1 if the solution became non-finite.
@@ -1070,17 +1073,7 @@ def step(nodes: FloatArray, pieces: FloatArray, index: IntArray, s: FloatArray, 
     u1 = nodes[R_U + index[I_RING_U]]
     th2 = nodes[R_T + index[I_RING_T + 1]]
 
-    # Bit stick and release (model.md §5).
-    stick_at, release_at = s[P_STICK_AT], s[P_STICK_RELEASE]
-    if not math.isnan(stick_at):
-        if stick_at <= t and (math.isnan(release_at) or t < release_at):
-            if math.isnan(s[S_BOT_ANG]):
-                s[S_BOT_ANG] = th1[last]
-                _event(s, EV_BIT_STICK, t, 0.0)
-        elif not math.isnan(release_at) and t >= release_at and not math.isnan(s[S_BOT_ANG]) \
-                and s[P_BOTTOM_STUCK] == 0.0:
-            s[S_BOT_ANG] = math.nan
-            _event(s, EV_BIT_RELEASE, t, 0.0)
+    bit_stick_events(s, t, th1[last])
 
     history_terms(nodes, index, w)
     assemble_static(nodes, s, w[0], w[4])
@@ -1100,17 +1093,620 @@ def step(nodes: FloatArray, pieces: FloatArray, index: IntArray, s: FloatArray, 
     after_step(nodes, s, u, theta, u1, th1, dt, t, surface_position, rotary_command)
     bottom_loads(nodes, s, u, theta, w[4], bit_damping)
 
-    # Commit: the final iterate becomes u_j; the ring shifts (u_{j−3} and the other spare become free).
-    for ring, final in ((I_RING_U, cur_u), (I_RING_T, cur_t)):
-        old0, old1, old2, old3, old4 = (index[ring], index[ring + 1], index[ring + 2], index[ring + 3],
-                                        index[ring + 4])
-        index[ring] = final
-        index[ring + 1] = old0
-        index[ring + 2] = old1
-        index[ring + 3] = old2
-        index[ring + 4] = old3 if old3 != final else old4
-    s[S_TIME] = t
-    s[S_DT2] = s[S_DT1]
-    s[S_DT1] = dt
-    s[S_SURF_POS] = surface_position
+    _commit(index, s, cur_u, cur_t, t, dt, surface_position)
     return 0
+
+
+# ================================================================ the fast step (the default arithmetic)
+#
+# The same model as :func:`step`, arranged for speed (module docstring "Arithmetic", "The fast step"):
+# the static diagonal, bands and history coefficients are cached per step history (dt); the holds and
+# modes go into the matrices only when they change (S_DIRTY), so in a step without a stuck/slip or
+# mode change nothing is factored and each iteration is one right-hand side and the two substitutions;
+# the normal force is a branch-free pass over padded contact pieces (``slots``).
+
+#: LLVM flags of the fast loops: contraction (FMA), re-association (vectorised reductions), reciprocals.
+#: No ``nnan``/``ninf`` where the result is checked for finiteness.
+FAST_MATH = {"contract", "reassoc", "arcp", "nsz"}
+#: For the normal-force pass, whose inputs are finite (checked after each solve).
+FAST_MATH_FINITE = {"contract", "reassoc", "arcp", "nsz", "nnan", "ninf"}
+
+
+@numba.njit(cache=True, nogil=True, fastmath=FAST_MATH)
+def prepare_static(nodes: FloatArray, s: FloatArray, w: FloatArray) -> None:
+    """Per step history: ``A₀ = K + c₀·M + d₀·B`` (+ β·K bands, spring) and ``α_k = M·c_k + B·d_k``.
+
+    The right-hand side's history part is then ``W − Σ_k α_k·u_{j−k}`` (torsion:
+    ``−Σ_k (J·c_k + B_r·d_k)·θ_{j−k}``, times ``active``), the same sums as
+    :func:`assemble_static` re-associated.
+    """
+    c0, c1, c2, c3, d0, d1, d2, d3 = w[0], w[1], w[2], w[3], w[4], w[5], w[6], w[7]
+    m, j = nodes[R_MASS], nodes[R_INERTIA]
+    ba, bt = nodes[R_DAMP_AX], nodes[R_DAMP_TO]
+    beta = s[P_BETA] != 0.0
+    n1 = m.size
+    sd, sl, su = nodes[R_SD_A], nodes[R_SL_A], nodes[R_SU_A]
+    kl, kd, ku = nodes[R_KL_AX], nodes[R_KD_AX], nodes[R_KU_AX]
+    bl, bd, bu = nodes[R_BL_AX], nodes[R_BD_AX], nodes[R_BU_AX]
+    b = d0 if beta else 0.0
+    for i in range(n1):
+        sd[i] = kd[i] + c0 * m[i] + d0 * ba[i] + b * bd[i]
+        sl[i] = kl[i] + b * bl[i]
+        su[i] = ku[i] + b * bu[i]
+    a1, a2, a3 = nodes[R_AL1], nodes[R_AL2], nodes[R_AL3]
+    for i in range(n1):
+        a1[i] = m[i] * c1 + ba[i] * d1
+        a2[i] = m[i] * c2 + ba[i] * d2
+        a3[i] = m[i] * c3 + ba[i] * d3
+    sd[n1 - 1] += s[P_SPRING_K]
+    if s[P_ROTATION] != 0.0:
+        td, tl, tu = nodes[R_SD_T], nodes[R_SL_T], nodes[R_SU_T]
+        rl, rd, ru = nodes[R_KL_TO], nodes[R_KD_TO], nodes[R_KU_TO]
+        bl, bd, bu = nodes[R_BL_TO], nodes[R_BD_TO], nodes[R_BU_TO]
+        inactive, active = nodes[R_INACTIVE], nodes[R_ACTIVE]
+        for i in range(n1):
+            td[i] = rd[i] + c0 * j[i] + d0 * bt[i] + inactive[i] + b * bd[i]
+            tl[i] = rl[i] + b * bl[i]
+            tu[i] = ru[i] + b * bu[i]
+        t1, t2, t3 = nodes[R_TA1], nodes[R_TA2], nodes[R_TA3]
+        for i in range(n1):
+            t1[i] = (j[i] * c1 + bt[i] * d1) * active[i]
+            t2[i] = (j[i] * c2 + bt[i] * d2) * active[i]
+            t3[i] = (j[i] * c3 + bt[i] * d3) * active[i]
+    for k in range(8):
+        s[S_WKEY + k] = w[k]
+    s[S_DIRTY] = 1.0
+
+
+@numba.njit(cache=True, nogil=True)
+def _margin(lo: FloatArray, di: FloatArray, up: FloatArray) -> float:
+    """``min_i(d_i − |l_i| − |u_i|)``: with it > 0, ``‖A⁻¹‖_∞ ≤ 1/margin`` (Varah's bound)."""
+    margin = math.inf
+    for i in range(di.size):
+        margin = min(margin, di[i] - abs(lo[i]) - abs(up[i]))
+    return margin
+
+
+@numba.njit(cache=True, nogil=True)
+def prepare_matrices(nodes: FloatArray, s: FloatArray, w: FloatArray, bit_damping: float) -> None:
+    """Assemble and factor both matrices for the current holds and modes (only when S_DIRTY).
+
+    Axial: ``A₀ + H`` with the jar/accelerator patch (:func:`_special_patch`),
+    holds K_hold at stuck nodes, node 0 and a held bottom; their ``K_hold·u_hold``
+    go to R_HC_A (node 0's, which moves every step, is added per iteration), a
+    spring bottom's ``k_s·u_n(0)`` and the jar/accelerator r0 too.  Torsion:
+    holds at stuck torque-carrying nodes, node 0 in speed control, a held bit;
+    a free bit's dashpot ``d₀·T_bit/max(|ω|, ω_ref)``.  The factorisation
+    re-uses its rows before the first changed one.
+    """
+    n1 = nodes.shape[1]
+    last = n1 - 1
+    hold, hold_t = s[P_HOLD_AX], s[P_HOLD_TO]
+    stuck, stick_u, stick_t = nodes[R_STUCK], nodes[R_STICK_U], nodes[R_STICK_T]
+    active = nodes[R_ACTIVE]
+    lo, di, up, hc = nodes[R_LO], nodes[R_DI], nodes[R_UP], nodes[R_HC_A]
+    sd, sl, su = nodes[R_SD_A], nodes[R_SL_A], nodes[R_SU_A]
+    bottom_held = not math.isnan(s[S_BOT_AX])
+    for i in range(n1):
+        h = hold * stuck[i]
+        lo[i] = sl[i]
+        up[i] = su[i]
+        di[i] = sd[i] + h
+        hc[i] = h * stick_u[i]
+    di[0] = sd[0] + hold
+    hc[0] = 0.0
+    if bottom_held:
+        di[last] = sd[last] + hold
+        hc[last] = hold * s[S_BOT_AX]
+    hc[last] += s[P_SPRING_K] * s[P_U0_BOTTOM]
+    _special_patch(s, lo, di, up, hc, nodes[R_RADD])
+    fa = nodes[R_FAX:R_FAX + FACTOR_ROWS]
+    factorize(fa, lo, di, up)
+    s[S_MARGIN_A] = _margin(lo, di, up)
+    if s[P_ROTATION] != 0.0:
+        dt_, hct = nodes[R_DI_T], nodes[R_HC_T]
+        td, tl, tu = nodes[R_SD_T], nodes[R_SL_T], nodes[R_SU_T]
+        for i in range(n1):
+            h = hold_t * stuck[i] * active[i]
+            dt_[i] = td[i] + h
+            hct[i] = h * stick_t[i]
+        if s[S_TD_LIMIT] == 0.0:
+            dt_[0] = td[0] + hold_t  # node 0 never sticks; its target (the surface angle) moves: rhs_fast
+        if not math.isnan(s[S_BOT_ANG]):
+            dt_[last] = td[last] + hold_t
+            hct[last] = hold_t * s[S_BOT_ANG] * active[last]
+        else:
+            dt_[last] += w[4] * bit_damping
+        s[S_HCT_LAST] = hct[last]
+        s[S_BITD] = bit_damping
+        ft = nodes[R_FTO:R_FTO + FACTOR_ROWS]
+        factorize(ft, tl, dt_, tu)
+        s[S_MARGIN_T] = _margin(tl, dt_, tu)
+    s[S_DIRTY] = 0.0
+
+
+@numba.njit(cache=True, nogil=True, fastmath=FAST_MATH)
+def history_fast(nodes: FloatArray, index: IntArray, s: FloatArray) -> None:
+    """The step's fixed right-hand sides: ``W − Σ_k α_k·u_{j−k}`` and ``−Σ_k τ_k·θ_{j−k}``."""
+    x1 = nodes[R_U + index[I_RING_U]]
+    x2 = nodes[R_U + index[I_RING_U + 1]]
+    x3 = nodes[R_U + index[I_RING_U + 2]]
+    a1, a2, a3, g, ha = nodes[R_AL1], nodes[R_AL2], nodes[R_AL3], nodes[R_GRAVITY], nodes[R_HIST_A]
+    n1 = x1.size
+    for i in range(n1):
+        ha[i] = g[i] - (a1[i] * x1[i] + a2[i] * x2[i] + a3[i] * x3[i])
+    if s[P_BETA] != 0.0:
+        _beta_history(nodes, x1, x2, x3, s, R_BL_AX, ha)
+    if s[P_ROTATION] != 0.0:
+        y1 = nodes[R_T + index[I_RING_T]]
+        y2 = nodes[R_T + index[I_RING_T + 1]]
+        y3 = nodes[R_T + index[I_RING_T + 2]]
+        t1, t2, t3, ht = nodes[R_TA1], nodes[R_TA2], nodes[R_TA3], nodes[R_HIST_T]
+        for i in range(n1):
+            ht[i] = -(t1[i] * y1[i] + t2[i] * y2[i] + t3[i] * y3[i])
+        if s[P_BETA] != 0.0:
+            _beta_history(nodes, y1, y2, y3, s, R_BL_TO, ht)
+            active = nodes[R_ACTIVE]
+            for i in range(n1):
+                ht[i] *= active[i]
+
+
+@numba.njit(cache=True, nogil=True)
+def _beta_history(nodes: FloatArray, x1: FloatArray, x2: FloatArray, x3: FloatArray, s: FloatArray,
+                  band: int, out: FloatArray) -> None:
+    """``out −= (β·K)·Σ_k d_k·x_{j−k}`` (stiffness-proportional damping of the history velocity)."""
+    d1, d2, d3 = s[S_WKEY + 5], s[S_WKEY + 6], s[S_WKEY + 7]
+    hv = nodes[R_HV_U] if band == R_BL_AX else nodes[R_HV_T]
+    for i in range(x1.size):
+        hv[i] = d1 * x1[i] + d2 * x2[i] + d3 * x3[i]
+    for i in range(x1.size):
+        out[i] -= _band_product(nodes[band], nodes[band + 1], nodes[band + 2], hv, i)
+
+
+@numba.njit(cache=True, nogil=True, fastmath=FAST_MATH_FINITE)
+def normal_fast(nodes: FloatArray, slots: FloatArray, extra: FloatArray, s: FloatArray, tol: float) -> float:
+    """N_i from the node tensions (:func:`normal_force`'s arithmetic re-associated) into R_NORMAL.
+
+    ``slots`` (6, n+1) holds each node's first contact piece (a, Δt̂; zeros where
+    a node has none: |0| = 0) and ``extra`` (E, 7) the further pieces as rows
+    (node, a, Δt̂): a node's share of hole splits only at survey stations and
+    segment ends, so most nodes have one piece.  With ``tol > 0`` it also
+    returns how many rows' friction change ``ΔR = μ_d·ΔN·(d_ax, r·d_tan)``
+    (sliding nodes) reaches ``tol·margin/μ_d``-scale: when none, ``‖ΔR‖_∞/margin < tol``
+    bounds how far the next iteration would move (:func:`iterate_fast`); counts,
+    so that the loops vectorise.
+    """
+    tension = nodes[R_TENSION]
+    acc = nodes[R_NSCR]
+    n1 = acc.size
+    ax, ay, az = slots[0], slots[1], slots[2]
+    bx, by, bz = slots[3], slots[4], slots[5]
+    t0 = tension[0]
+    vx = ax[0] + t0 * bx[0]
+    vy = ay[0] + t0 * by[0]
+    vz = az[0] + t0 * bz[0]
+    acc[0] = math.sqrt(vx * vx + vy * vy + vz * vz)
+    for i in range(1, n1):
+        t = tension[i - 1]
+        vx = ax[i] + t * bx[i]
+        vy = ay[i] + t * by[i]
+        vz = az[i] + t * bz[i]
+        acc[i] = math.sqrt(vx * vx + vy * vy + vz * vz)
+    for k in range(extra.shape[0]):
+        i = int(extra[k, 0])
+        t = tension[i - 1] if i > 0 else tension[0]
+        vx = extra[k, 1] + t * extra[k, 4]
+        vy = extra[k, 2] + t * extra[k, 5]
+        vz = extra[k, 3] + t * extra[k, 6]
+        acc[i] += math.sqrt(vx * vx + vy * vy + vz * vz)
+    fs, fh, bq, tool = nodes[R_F_S], nodes[R_F_H], nodes[R_BQ], nodes[R_TOOL]
+    for i in range(n1):
+        t = tension[i - 1] if i > 0 else tension[0]
+        c = max(-t, 0.0)
+        share = 0.25 if c > fh[i] else 0.125
+        acc[i] += (share * bq[i] * c * c if c > fs[i] else 0.0) + tool[i]
+    normal = nodes[R_NORMAL]
+    if not tol > 0.0:
+        for i in range(n1):
+            normal[i] = acc[i]
+        return 0.0
+    stuck, d_ax, d_tan = nodes[R_STUCK], nodes[R_DIR_AX], nodes[R_DIR_TAN]
+    radius, active = nodes[R_RADIUS], nodes[R_ACTIVE]
+    mu = s[P_MU_D]
+    ma, mt = s[S_MARGIN_A], s[S_MARGIN_T]
+    if not (ma > 0.0 and (mt > 0.0 or s[P_ROTATION] == 0.0) and mu > 0.0):
+        for i in range(n1):
+            normal[i] = acc[i]
+        return 1.0
+    limit_a = tol * ma / mu  # |ΔN·d_ax| below this moves u by less than tol
+    limit_t = tol * mt / mu if s[P_ROTATION] != 0.0 else math.inf
+    beyond = 0.0
+    for i in range(n1):
+        dn = (acc[i] - normal[i]) * (1.0 - stuck[i])
+        beyond += 1.0 if abs(dn * d_ax[i]) >= limit_a else 0.0
+        beyond += 1.0 if abs(dn * d_tan[i] * radius[i] * active[i]) >= limit_t else 0.0
+    for i in range(n1):
+        normal[i] = acc[i]
+    return beyond
+
+
+@numba.njit(cache=True, nogil=True, fastmath=FAST_MATH)
+def rhs_fast(nodes: FloatArray, index: IntArray, s: FloatArray, inline_history: bool) -> None:
+    """The iteration's right-hand sides (vectorised): the step's history part, the holds, friction.
+
+    ``R = W − Σ_k α_k·u_{j−k} + H·u_hold − μ_d·N·d_ax`` at sliding nodes (torsion:
+    ``−Σ_k τ_k·θ_{j−k} + H_r·θ_hold − μ_d·N·r·d_tan``, times ``active``); the
+    history part from R_HIST_* where β·K damping needs its band product
+    (``inline_history`` False, :func:`history_fast`).  The moving hold targets
+    (node 0, the bit's dashpot) are in R_HC_* (:func:`iterate_fast`).
+    """
+    x1 = nodes[R_U + index[I_RING_U]]
+    x2 = nodes[R_U + index[I_RING_U + 1]]
+    x3 = nodes[R_U + index[I_RING_U + 2]]
+    a1, a2, a3, g, hist = nodes[R_AL1], nodes[R_AL2], nodes[R_AL3], nodes[R_GRAVITY], nodes[R_HIST_A]
+    hc, rhs = nodes[R_HC_A], nodes[R_RHS]
+    normal, stuck, d_ax, d_tan = nodes[R_NORMAL], nodes[R_STUCK], nodes[R_DIR_AX], nodes[R_DIR_TAN]
+    mu = s[P_MU_D] if s[P_FRICTION] != 0.0 else 0.0
+    n1 = x1.size
+    if inline_history:
+        for i in range(n1):
+            rhs[i] = g[i] - (a1[i] * x1[i] + a2[i] * x2[i] + a3[i] * x3[i]) + hc[i]
+    else:
+        for i in range(n1):
+            rhs[i] = hist[i] + hc[i]
+    if mu != 0.0:
+        for i in range(n1):
+            rhs[i] -= mu * normal[i] * d_ax[i] * (1.0 - stuck[i])
+    if s[P_ROTATION] == 0.0:
+        return
+    y1 = nodes[R_T + index[I_RING_T]]
+    y2 = nodes[R_T + index[I_RING_T + 1]]
+    y3 = nodes[R_T + index[I_RING_T + 2]]
+    t1, t2, t3, hist_t = nodes[R_TA1], nodes[R_TA2], nodes[R_TA3], nodes[R_HIST_T]
+    hct, rr = nodes[R_HC_T], nodes[R_RHS_R]
+    radius, active = nodes[R_RADIUS], nodes[R_ACTIVE]
+    if inline_history:
+        for i in range(n1):
+            rr[i] = hct[i] - (t1[i] * y1[i] + t2[i] * y2[i] + t3[i] * y3[i])
+    else:
+        for i in range(n1):
+            rr[i] = hist_t[i] + hct[i]
+    if mu != 0.0:
+        for i in range(n1):
+            rr[i] -= mu * normal[i] * radius[i] * d_tan[i] * (1.0 - stuck[i]) * active[i]
+
+
+@numba.njit(cache=True, nogil=True, fastmath=FAST_MATH)
+def substitute(fa: FloatArray, ra: FloatArray, xa: FloatArray, ft: FloatArray, rt: FloatArray,
+               xt: FloatArray, both: bool) -> None:
+    """The Thomas substitutions with the stored reciprocals, both systems in the same loops.
+
+    ``y_i = R_i/β_i − (l_i/β_i)·y_{i−1}`` then ``x_i = y_i − c_i·x_{i+1}``: one
+    multiply-add per row on each recurrence's critical path, the two systems'
+    recurrences independent (they overlap), three loads per row and system.
+    """
+    n = ra.size
+    iba, ha, ga = fa[F_IB], fa[F_H], fa[F_G]
+    y = 0.0
+    if not both:
+        for i in range(n):
+            y = ra[i] * iba[i] + ha[i] * y
+            xa[i] = y
+        for i in range(n - 2, -1, -1):
+            y = xa[i] + ga[i] * y
+            xa[i] = y
+        return
+    ibt, ht, gt = ft[F_IB], ft[F_H], ft[F_G]
+    z = 0.0
+    for i in range(n):
+        y = ra[i] * iba[i] + ha[i] * y
+        xa[i] = y
+        z = rt[i] * ibt[i] + ht[i] * z
+        xt[i] = z
+    for i in range(n - 2, -1, -1):
+        y = xa[i] + ga[i] * y
+        xa[i] = y
+        z = xt[i] + gt[i] * z
+        xt[i] = z
+
+
+@numba.njit(cache=True, nogil=True, fastmath=FAST_MATH)
+def forces_fast(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatArray, rotation: bool) -> float:
+    """Element tension and torque of the new iterate; returns Σ(u − u) + Σ(θ − θ) (NaN if any is not finite)."""
+    k, tension = nodes[R_K_AX], nodes[R_TENSION]
+    n = u.size - 1
+    check = 0.0
+    for e in range(n):
+        tension[e] = k[e] * (u[e + 1] - u[e])
+    for i in range(n + 1):
+        check += u[i] - u[i]
+    e = int(s[P_JAR_E])
+    if e >= 0 and s[S_JAR_STATE] != JAR_NONE:
+        k_mode, r0 = jar_linearisation(s)
+        tension[e] = k_mode * (u[e + 1] - u[e]) + r0
+    e = int(s[P_ACC_E])
+    if e >= 0:
+        k_mode, r0 = accelerator_linearisation(s, s[S_ACCEL])
+        tension[e] = k_mode * (u[e + 1] - u[e]) + r0
+    if rotation:
+        kt, torque = nodes[R_K_TO], nodes[R_TORQUE]
+        for e in range(n):
+            torque[e] = kt[e] * (theta[e] - theta[e + 1])
+        for i in range(n + 1):
+            check += theta[i] - theta[i]
+    return check
+
+
+@numba.njit(cache=True, nogil=True, fastmath=FAST_MATH_FINITE)
+def reversals_fast(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatArray, u1: FloatArray,
+                   th1: FloatArray, near: float) -> tuple[float, float]:
+    """Sliding nodes in contact: how many would reverse within the step (``v·d_ax + ω·r·d_tan < 0``), and
+    how many are within ``near`` of it (``v·d·dt < near``, m).  Counts, so that the loop vectorises."""
+    stuck, d_ax, d_tan, normal = nodes[R_STUCK], nodes[R_DIR_AX], nodes[R_DIR_TAN], nodes[R_NORMAL]
+    radius, active = nodes[R_RADIUS], nodes[R_ACTIVE]
+    floor = s[P_CONTACT_FLOOR]
+    count = 0.0
+    close = 0.0
+    for i in range(1, u.size):
+        along = (u[i] - u1[i]) * d_ax[i] + (theta[i] - th1[i]) * radius[i] * active[i] * d_tan[i]
+        candidate = (stuck[i] == 0.0) & (normal[i] > floor) & (abs(d_ax[i]) + abs(d_tan[i]) > 0)
+        count += 1.0 if candidate & (along < 0.0) else 0.0
+        close += 1.0 if candidate & (along < near) else 0.0
+    return count, close
+
+
+@numba.njit(cache=True, nogil=True, fastmath=FAST_MATH_FINITE)
+def _moved(a: FloatArray, b: FloatArray, tol: float) -> float:
+    """How many ``|a_i − b_i| ≥ tol`` (finite inputs; a count vectorises, a max does not here)."""
+    count = 0.0
+    for i in range(a.size):
+        count += 1.0 if abs(a[i] - b[i]) >= tol else 0.0
+    return count
+
+
+@numba.njit(cache=True, nogil=True)
+def iterate_fast(nodes: FloatArray, slots: FloatArray, extra: FloatArray, index: IntArray, s: FloatArray, w: FloatArray,
+                 dt: float, t: float, surface_position: float, bit_damping: float,
+                 hv_t_last: float) -> tuple[int, int, int, int]:
+    """:func:`iterate` arranged for speed; the same modes, stick-slip and tolerance.
+
+    Convergence: nothing changed and either ``max|Δu|, max|Δθ| < tol`` over the
+    last iteration (as :func:`iterate`), or, after the first iteration of a
+    model whose only nonlinearity left is N(T), the *next* iteration is bound
+    to move less than tol and cannot change a decision (no node is stuck, so
+    no hold reaction, K_hold·Δu, can cross its breakaway; no jar, accelerator,
+    torque limit or held stuck_until bottom; every sliding node in contact is
+    further from reversing, ``v·d·dt``, than ``2·tol·(1 + r_max)``, more than a
+    change of u, θ by tol can move it): with the modes fixed, it would solve the same
+    matrix with R changed only by the friction of the new normal force,
+    ``ΔR = −μ_d·(N(T_new) − N)·(d_ax, r·d_tan)``, so ``‖Δu‖_∞ ≤ ‖A⁻¹‖_∞·‖ΔR‖_∞ ≤
+    ‖ΔR‖_∞/min_i(d_i − |l_i| − |u_i|)`` (the matrices are strictly diagonally
+    dominant by c₀·M + d₀·B).  That iteration is then skipped: the result is
+    within tol of the converged one, as any converged step is, and the new N
+    (what the next step starts from) is kept.  Without friction ΔR = 0: the
+    second solve would repeat the first exactly.
+    """
+    n1 = nodes.shape[1]
+    rotation = s[P_ROTATION] != 0.0
+    friction = s[P_FRICTION] != 0.0
+    linear = s[P_LINEAR] != 0.0
+    tol = s[P_TOL]
+    limit = s[P_LIMIT]
+    u1 = nodes[R_U + index[I_RING_U]]
+    th1 = nodes[R_T + index[I_RING_T]]
+    free_u = (index[I_RING_U + 3], index[I_RING_U + 4])
+    free_t = (index[I_RING_T + 3], index[I_RING_T + 4])
+    torque, stuck_now, sliding, stuck = nodes[R_TORQUE], nodes[R_STUCK_NOW], nodes[R_SLIDING], nodes[R_STUCK]
+    inline_history = s[P_BETA] == 0.0
+    if not inline_history:
+        history_fast(nodes, index, s)
+    any_old = s[S_NSTUCK] > 0.0
+    if any_old:
+        stuck_now[:] = 0.0
+    u = u1
+    theta = th1
+    row_u = free_u[0]
+    row_t = free_t[0]
+    if not rotation:
+        nodes[R_T + row_t, :] = th1
+        theta = nodes[R_T + row_t]
+    converged = 0
+    iterations = 0
+    for iterations in range(1, int(s[P_MAXIT]) + 1):
+        if friction and s[S_NCUR] == 0.0:
+            normal_fast(nodes, slots, extra, s, -1.0)
+        s[S_NCUR] = 0.0
+        if s[S_DIRTY] != 0.0 or (rotation and bit_damping != s[S_BITD]):
+            prepare_matrices(nodes, s, w, bit_damping)
+        # The moving hold targets and the bit's dashpot, on top of the holds of the factored matrix.
+        hc_a, hc_t = nodes[R_HC_A], nodes[R_HC_T]
+        hc_a[0] = s[P_HOLD_AX] * surface_position
+        if rotation:
+            top = s[P_HOLD_TO] * s[S_SURF_ANG] if s[S_TD_LIMIT] == 0.0 else s[S_TD_SIGN] * limit
+            hc_t[0] = top * nodes[R_ACTIVE, 0]
+            hc_t[n1 - 1] = s[S_HCT_LAST]
+            if math.isnan(s[S_BOT_ANG]):
+                hc_t[n1 - 1] -= bit_damping * hv_t_last * nodes[R_ACTIVE, n1 - 1]
+        row_u = free_u[(iterations - 1) % 2]
+        u_next = nodes[R_U + row_u]
+        th_next = theta
+        if rotation:
+            row_t = free_t[(iterations - 1) % 2]
+            th_next = nodes[R_T + row_t]
+        rhs_fast(nodes, index, s, inline_history)
+        substitute(nodes[R_FAX:R_FAX + FACTOR_ROWS], nodes[R_RHS], u_next,
+                   nodes[R_FTO:R_FTO + FACTOR_ROWS], nodes[R_RHS_R], th_next, rotation)
+        check = forces_fast(nodes, s, u_next, th_next, rotation)
+        if not math.isfinite(check):
+            for i in range(n1):
+                if not (math.isfinite(u_next[i]) and math.isfinite(th_next[i])):
+                    s[S_BAD_NODE] = i
+                    return iterations, 0, row_u, row_t
+        moved = _moved(u_next, u, tol)
+        if rotation:
+            moved += _moved(th_next, theta, tol)
+        u = u_next
+        theta = th_next
+        near = 2.0 * tol * s[P_RMAX1]
+        reversals, close = reversals_fast(nodes, s, u, theta, u1, th1, near) if friction else (0.0, 0.0)
+
+        changed = False
+        e = int(s[P_JAR_E])
+        if e >= 0 and s[S_JAR_STATE] != JAR_NONE:
+            if jar_adjust(s, u[e + 1] - u[e]):
+                changed = True
+        e = int(s[P_ACC_E])
+        if e >= 0:
+            mode = accelerator_mode(s, u[e + 1] - u[e])
+            if mode != s[S_ACCEL]:
+                s[S_ACCEL] = mode
+                changed = True
+        if rotation and not math.isnan(limit) and s[S_TD_LIMIT] == 0.0 and abs(torque[0]) > limit:
+            s[S_TD_LIMIT] = 1.0
+            s[S_TD_SIGN] = 1.0 if torque[0] > 0 else -1.0
+            changed = True
+            _event(s, EV_TORQUE_LIMIT, t, limit)
+        if s[P_STUCK_UNTIL] != 0.0 and not math.isnan(s[S_BOT_AX]):
+            reaction = s[P_HOLD_AX] * (s[S_BOT_AX] - u[n1 - 1])
+            if abs(reaction) > s[P_RELEASE]:
+                s[S_BOT_AX] = math.nan
+                if math.isnan(s[P_STICK_AT]):
+                    s[S_BOT_ANG] = math.nan
+                changed = True
+                _event(s, EV_BOTTOM_RELEASE, t, abs(reaction))
+        if friction and (any_old or reversals > 0.0):
+            for i in range(n1):
+                sliding[i] = 1.0 - stuck[i]
+            if not any_old:
+                stuck_now[:] = 0.0
+                any_old = True  # stuck_now is kept from here on
+            if stick_slip(nodes, s, u, theta, u1, th1, dt, sliding):
+                changed = True
+        if changed:
+            s[S_DIRTY] = 1.0
+            continue
+        if linear or moved == 0.0:
+            converged = 1
+            break
+        if not friction:
+            converged = 1
+            break
+        beyond = normal_fast(nodes, slots, extra, s, tol)
+        s[S_NCUR] = 1.0
+        if beyond == 0.0 and not any_old and s[P_JAR_E] < 0 and s[P_ACC_E] < 0 \
+                and math.isnan(limit) and math.isnan(s[S_BOT_AX]) and close == 0.0:
+            converged = 1
+            break
+    return iterations, converged, row_u, row_t
+
+
+@numba.njit(cache=True, nogil=True, fastmath=FAST_MATH)
+def directions_fast(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatArray, u1: FloatArray,
+                    th1: FloatArray, dt: float) -> float:
+    """Sliding nodes take their direction of motion ``(Δu, Δθ·r)/|·|``; returns how many would stick.
+
+    A sliding node in contact slower than the sticking velocity (two-point
+    difference, ``|Δ| < v_stick·dt``) sticks; they are counted here and
+    stuck by :func:`stick_slow_nodes`.
+    """
+    stuck, d_ax, d_tan, normal = nodes[R_STUCK], nodes[R_DIR_AX], nodes[R_DIR_TAN], nodes[R_NORMAL]
+    radius, active = nodes[R_RADIUS], nodes[R_ACTIVE]
+    scratch, inverse = nodes[R_NSCR], nodes[R_HV_U]
+    n1 = u.size
+    for i in range(n1):
+        da = u[i] - u1[i]
+        dtn = (theta[i] - th1[i]) * radius[i] * active[i]
+        scratch[i] = math.sqrt(da * da + dtn * dtn)
+    for i in range(n1):
+        inverse[i] = 1.0 / scratch[i] if (stuck[i] == 0.0) & (scratch[i] > 0.0) else 0.0
+    for i in range(n1):
+        d_ax[i] = (u[i] - u1[i]) * inverse[i] if inverse[i] != 0.0 else d_ax[i]
+    for i in range(n1):
+        d_tan[i] = (theta[i] - th1[i]) * radius[i] * active[i] * inverse[i] if inverse[i] != 0.0 else d_tan[i]
+    limit = s[P_VSTICK] * dt
+    floor = s[P_CONTACT_FLOOR]
+    count = 0.0
+    if limit > 0.0:
+        for i in range(1, n1):
+            count += 1.0 if stuck[i] == 0.0 and scratch[i] < limit and normal[i] > floor else 0.0
+    return count
+
+
+@numba.njit(cache=True, nogil=True)
+def stick_slow_nodes(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatArray, dt: float) -> None:
+    """Stick the nodes :func:`directions_fast` counted, where they are."""
+    stuck, stick_u, stick_t, normal = nodes[R_STUCK], nodes[R_STICK_U], nodes[R_STICK_T], nodes[R_NORMAL]
+    scratch = nodes[R_NSCR]
+    limit = s[P_VSTICK] * dt
+    floor = s[P_CONTACT_FLOOR]
+    for i in range(1, u.size):
+        if stuck[i] == 0.0 and scratch[i] < limit and normal[i] > floor:
+            stuck[i] = 1.0
+            stick_u[i] = u[i]
+            stick_t[i] = theta[i]
+
+
+@numba.njit(cache=True, nogil=True)
+def step_fast(nodes: FloatArray, slots: FloatArray, extra: FloatArray, index: IntArray, s: FloatArray,
+              w: FloatArray, dt: float, surface_position: float, rotary_command: float) -> int:
+    """:func:`step` in the fast arithmetic (the default); ``slots``, ``extra`` (:func:`normal_fast`) for ``pieces``."""
+    s[S_NEV] = 0.0
+    s[S_BAD_NODE] = -1.0
+    t = s[S_TIME] + dt
+    n1 = nodes.shape[1]
+    last = n1 - 1
+    s[S_SURF_ANG] = s[S_SURF_ANG] + rotary_command * dt
+    th1 = nodes[R_T + index[I_RING_T]]
+    u1 = nodes[R_U + index[I_RING_U]]
+    th2 = nodes[R_T + index[I_RING_T + 1]]
+    th3 = nodes[R_T + index[I_RING_T + 2]]
+    bottom_angle_before = s[S_BOT_ANG]
+    bit_stick_events(s, t, th1[last])
+    if not (bottom_angle_before == s[S_BOT_ANG] or (math.isnan(bottom_angle_before) and math.isnan(s[S_BOT_ANG]))):
+        s[S_DIRTY] = 1.0
+    for k in range(8):
+        if w[k] != s[S_WKEY + k]:
+            prepare_static(nodes, s, w)
+            break
+    bit_damping = 0.0
+    hv_t_last = 0.0
+    if s[P_ROTATION] != 0.0:
+        hv_t_last = w[5] * th1[last] + w[6] * th2[last] + w[7] * th3[last]
+        if s[P_BIT_TORQUE] != 0.0:
+            omega_bottom = (th1[last] - th2[last]) / s[S_DT1]
+            bit_damping = s[P_BIT_TORQUE] / max(abs(omega_bottom), s[P_BIT_REF])
+    stuck = nodes[R_STUCK]
+    count = 0.0
+    if s[P_FRICTION] != 0.0:
+        for i in range(n1):
+            count += stuck[i]
+    s[S_NSTUCK] = count
+    td_before = s[S_TD_LIMIT]
+    iterations, converged, cur_u, cur_t = iterate_fast(nodes, slots, extra, index, s, w, dt, t, surface_position,
+                                                       bit_damping, hv_t_last)
+    s[S_ITER] = iterations
+    s[S_CONV] = converged
+    if s[S_BAD_NODE] >= 0:
+        return 1
+    u = nodes[R_U + cur_u]
+    theta = nodes[R_T + cur_t]
+    jar_before = (s[S_JAR_STATE], s[S_JAR_FREE], s[S_JAR_STOP])
+    after_step_fast(nodes, s, u, theta, u1, th1, dt, t, surface_position, rotary_command)
+    if s[S_TD_LIMIT] != td_before or jar_before != (s[S_JAR_STATE], s[S_JAR_FREE], s[S_JAR_STOP]):
+        s[S_DIRTY] = 1.0
+    nodes[R_HV_T, last] = hv_t_last
+    bottom_loads(nodes, s, u, theta, w[4], bit_damping)
+    _commit(index, s, cur_u, cur_t, t, dt, surface_position)
+    return 0
+
+
+@numba.njit(cache=True, nogil=True)
+def after_step_fast(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatArray, u1: FloatArray,
+                    th1: FloatArray, dt: float, t: float, surface_position: float, rotary_command: float) -> None:
+    """:func:`after_step` with the per-node work in :func:`directions_fast` (no division by dt)."""
+    surface_events(nodes, s, u, theta, th1, dt, t, surface_position, rotary_command)
+    if s[P_FRICTION] == 0.0:
+        return
+    if directions_fast(nodes, s, u, theta, u1, th1, dt) > 0.0:
+        stick_slow_nodes(nodes, s, u, theta, dt)
+        s[S_DIRTY] = 1.0
