@@ -20,6 +20,7 @@
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>           <!-- surface/joint_states -->
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>domain_coordinator</exec_depend>    <!-- athena demo: a free ROS_DOMAIN_ID -->
@@ -37,6 +38,7 @@
   <exec_depend>python3-mcap-pip</exec_depend>      <!-- custom -->
   <exec_depend>python3-pint-pip</exec_depend>      <!-- custom -->
   <exec_depend>python3-zstandard</exec_depend>     <!-- custom -->
+  <exec_depend>python3-foxglove-sdk-pip</exec_depend>  <!-- custom; the live view (foxglove_port) -->
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>
@@ -44,6 +46,7 @@
   <test_depend>python3-mcap-ros2-support-pip</test_depend>       <!-- custom; decodes our bags in tests -->
   <test_depend>python3-setuptools</test_depend>                  <!-- test_packaging runs setup.py -->
   <test_depend>python3-packaging</test_depend>                   <!-- test_packaging reads requirements -->
+  <test_depend>python3-websockets</test_depend>                  <!-- custom; Foxglove protocol client in tests -->
 
   <export>
     <build_type>ament_python</build_type>

@@ -60,6 +60,8 @@ EXTRAS_REQUIRE = {
         "ros-jazzy-ament-index-python~=1.8",
         "ros-jazzy-domain-coordinator~=0.12",
         "ros-jazzy-rmw-fastrtps-cpp~=8.4",
+        "ros-jazzy-sensor-msgs~=5.3",
+        "foxglove-sdk>=0.30.3,<0.31",  # the node's live view (foxglove_port); its 0.x API changes between minors
     ],
     "test": [
         "pytest>=9",
@@ -68,6 +70,7 @@ EXTRAS_REQUIRE = {
         "mcap-ros2-support>=0.6",
         "setuptools>=80",
         "packaging>=26",
+        "websockets>=17",  # the Foxglove protocol client of test_ros_foxglove
     ],
     "lint": [
         "ruff>=0.17",

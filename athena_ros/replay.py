@@ -39,6 +39,9 @@ not stop a replay that does not need it).  An input message that cannot be
 decoded is a :class:`~athena_ros.errors.BagError` naming the topic and time.
 Before the run the bag is read up to its first motion input (a bag without
 one is refused at once, not after stepping through it).
+``surface/joint_states`` (sensor_msgs/JointState) is taken as the live node
+takes it (:mod:`athena_ros.ros.joint_states`): each of its inputs at its
+header stamp, the model stepped to that stamp (if before the bag time) first.
 
 It writes into ``OUT`` (``out_dir``), in the units of ``--units``
 (:mod:`athena_ros.units`; docs/outputs.md "Units"):
@@ -77,7 +80,7 @@ from athena_ros.errors import BagError, InputError
 from athena_ros.model.config import Scenario
 from athena_ros.outdir import writing
 from athena_ros.plottext import literal_text, plot_text
-from athena_ros.ros import topics
+from athena_ros.ros import joint_states, topics
 from athena_ros.ros.twin import NS, AlarmEvent, InputKind, Sample, TwinCore, TwinSettings
 from athena_ros.units import DISPLAY_UNITS, OUTPUT_UNITS, Quantity, UnitSystem
 
@@ -394,7 +397,7 @@ def _first_motion_input(path: Path) -> tuple[bool, set[str], int]:
     count = 0
     for m in bags.iter_bag(path, decode=False):
         kind = _route(m)
-        if kind is not None and kind.drives_model:
+        if (kind is not None and kind.drives_model) or _is_joint_state(m):
             return True, seen, count + 1
         seen.add(m.topic)
         count += 1
@@ -405,8 +408,12 @@ def _route(m: bags.BagMessage) -> InputKind | None:
     """The input a message is (by its trailing topic name and type), or None."""
     spec = topics.match_topic(m.topic, topics.INPUTS)
     if spec is not None and m.msgtype == spec.msgtype:
-        return _KIND_BY_TOPIC[spec]
+        return _KIND_BY_TOPIC.get(spec)  # None for surface/joint_states (_Run.joint_state)
     return None
+
+
+def _is_joint_state(m: bags.BagMessage) -> bool:
+    return m.msgtype == topics.JOINT_STATE and topics.match_topic(m.topic, topics.INPUTS) is topics.JOINT_STATES
 
 
 def replay_bag(
@@ -466,6 +473,8 @@ def replay_bag(
             kind = _route(m)
             if kind is not None:
                 run.input(kind, m)
+            elif _is_joint_state(m):
+                run.joint_state(m)
         run.finish()
     finally:
         if writer is not None:
@@ -509,25 +518,39 @@ class _Run:
         self.core = TwinCore(self.scenario, self.settings)
         self.core.start(t0)
 
-    def input(self, kind: InputKind, m: bags.BagMessage) -> None:
+    def input(self, kind: InputKind, m: bags.BagMessage, value: float | None = None,
+              stamp_ns: int | None = None) -> None:
+        """One input: a Float64 message at its bag time, or (``value``, ``stamp_ns``) of a JointState."""
         core = self.core
         assert core is not None
-        value = _input_value(bags.decode(m), m)
-        self.advance(m.timestamp_ns)
-        rejection = core.receive(kind, value, m.timestamp_ns)
+        stamp = m.timestamp_ns if stamp_ns is None else stamp_ns
+        if value is None:
+            value = _input_value(bags.decode(m), m)
+        self.advance(min(m.timestamp_ns, stamp))
+        rejection = core.receive(kind, value, stamp)
         if rejection is None:
             self.used[kind.value] += 1
             if kind.value in self.comparisons:
-                t = (m.timestamp_ns - self.t0) / NS
+                t = (stamp - self.t0) / NS
                 self.comparisons[kind.value].measurement(t, value)
                 self.plot[f"measured:{kind.value}"].add(t, value)
                 if self.keep:
                     self.kept_meas[kind.value].append((t, value))
         else:
             self.rejected[kind.value] += 1
-        if self.writer is not None:
+        if self.writer is not None and stamp_ns is None:
             self.writer.write_raw(kind.topic.bag_name, m.timestamp_ns, m.data)
         self.drain()
+
+    def joint_state(self, m: bags.BagMessage) -> None:
+        """``surface/joint_states``: its inputs at its header stamp, as the live node takes them
+        (:mod:`athena_ros.ros.joint_states`); a stamp before the bag time is stepped to first."""
+        found = joint_states.joint_state_inputs(bags.decode(m))
+        stamp, _ = joint_states.effective_stamp(found.stamp_ns, m.timestamp_ns)
+        for kind, value in found.values:
+            self.input(kind, m, value, stamp)
+        if self.writer is not None:
+            self.writer.write_raw(topics.JOINT_STATES.bag_name, m.timestamp_ns, m.data)
 
     def advance(self, target_ns: int) -> None:
         """Step to ``target_ns``; beyond ``max_gap`` of empty bag time, step ``max_gap`` and hold the rest."""

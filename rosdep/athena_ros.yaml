@@ -42,3 +42,18 @@ python3-mcap-ros2-support-pip:
   fedora:
     pip:
       packages: [mcap-ros2-support]
+python3-foxglove-sdk-pip:
+  # the Foxglove SDK (live view of the node); on PyPI only
+  debian:
+    pip:
+      packages: [foxglove-sdk]
+  ubuntu:
+    pip:
+      packages: [foxglove-sdk]
+  fedora:
+    pip:
+      packages: [foxglove-sdk]
+python3-websockets:
+  # test only: the Foxglove protocol client of test/test_ros_foxglove.py
+  debian: [python3-websockets]
+  ubuntu: [python3-websockets]

@@ -72,6 +72,7 @@ DEPENDENCIES: dict[str, Dependency] = {
     "domain_coordinator": Dependency("domain_coordinator", "ros-jazzy-domain-coordinator", "ros"),
     "sensor_msgs": Dependency("sensor_msgs", "ros-jazzy-sensor-msgs", "ros"),
     "builtin_interfaces": Dependency("builtin_interfaces", "ros-jazzy-builtin-interfaces", "ros"),
+    "foxglove": Dependency("python3-foxglove-sdk-pip", "foxglove-sdk", "ros"),
     "launch": Dependency("launch", None),
     "launch_ros": Dependency("launch_ros", None),
     # imported by the tests only
@@ -80,6 +81,7 @@ DEPENDENCIES: dict[str, Dependency] = {
     "mcap_ros2": Dependency("python3-mcap-ros2-support-pip", "mcap-ros2-support", "test"),
     "setuptools": Dependency("python3-setuptools", "setuptools", "test"),
     "packaging": Dependency("python3-packaging", "packaging", "test"),
+    "websockets": Dependency("python3-websockets", "websockets", "test"),
 }
 
 #: Declared although nothing imports them, and why.

@@ -20,7 +20,7 @@ from rosbags.rosbag2 import Reader
 
 from athena_ros import bag as bags
 from athena_ros.replay import replay_bag
-from athena_ros.ros import topics
+from athena_ros.ros import params, topics
 from athena_ros.ros.testing import RosPeer, TwinProcess, ros_environment
 from athena_ros.ros.twin import TwinSettings
 from athena_ros.scenario import load_scenario
@@ -32,6 +32,9 @@ DATA = ROOT / "test" / "data" / "bags"
 SCENARIO = DATA / "scenarios" / "cable_pickup.yaml"
 STARTUP = 60.0
 SAMPLES = 251  # 2.5 s of bag at 100 samples per second, plus t = 0
+#: The live node runs input_delay (0.05 s) behind its clock, so when the clock stops at the bag's end it has
+#: stepped 2.45 s: 246 samples.
+LIVE_SAMPLES = SAMPLES - round(params.BY_NAME["input_delay"].default * 100)
 
 
 def _only_bag(directory: Path) -> Path:
@@ -52,9 +55,11 @@ class LiveRun:
         self.output = ""
 
     def run(self, domain: int) -> None:
-        params = {"scenario": SCENARIO, "dt": 0.001, "publish_rate": 100.0, "use_sim_time": True,
-                  "record": True, "record_dir": self.record_dir}
-        with TwinProcess(domain, params, log=self.tmp / "twin.log") as twin, RosPeer(domain) as peer:
+        # max_lag 60 s: a loaded machine delays the model but never makes it skip (the inputs carry their
+        # /clock stamps), so the comparison with the replay is exact whatever the load
+        values = {"scenario": SCENARIO, "dt": 0.001, "publish_rate": 100.0, "use_sim_time": True,
+                  "record": True, "record_dir": self.record_dir, "max_lag": 60.0}
+        with TwinProcess(domain, values, log=self.tmp / "twin.log") as twin, RosPeer(domain) as peer:
             self.samples = peer.subscribe(topics.DOWNHOLE_TENSION)
             peer.subscribe(topics.DIAGNOSTICS)
             peer.wait_until(lambda: peer.node.count_subscribers(topics.WINCH_VELOCITY.name) > 0
@@ -66,7 +71,7 @@ class LiveRun:
             peer.wait_until(lambda: player.poll() is not None, 90.0, "athena play to finish")
             self.player_rc = player.returncode
             self.player_output = player.communicate()[0]
-            peer.wait_until(lambda: len(self.samples) >= SAMPLES, 20.0, f"{SAMPLES} output samples")
+            peer.wait_until(lambda: len(self.samples) >= LIVE_SAMPLES, 60.0, f"{LIVE_SAMPLES} output samples")
             self.twin_rc = twin.stop(signal.SIGINT)
             self.output = twin.output()
         self.bag = _only_bag(self.record_dir)
@@ -94,7 +99,7 @@ def test_live_node_with_sim_time_matches_the_offline_replay(live_run: LiveRun) -
     expected = {s.stamp_ns: s for s in replayed.samples}
     for spec, field in ((topics.DOWNHOLE_TENSION, "downhole_tension"), (topics.HOOKLOAD_PREDICTED, "hookload")):
         live = {m.timestamp_ns: m.value.data for m in recorded if m.topic == spec.bag_name}
-        assert len(live) == SAMPLES and set(live) == set(expected)
+        assert len(live) == LIVE_SAMPLES and sorted(live) == sorted(expected)[:LIVE_SAMPLES]
         scale = max(abs(getattr(s, field)) for s in replayed.samples)
         worst = max(abs(live[t] - getattr(expected[t], field)) for t in live)
         assert worst <= 1e-9 * scale, f"{spec.name}: live and replay differ by {worst} N"

@@ -4,11 +4,18 @@ A thin adapter around :class:`~athena_ros.ros.twin.TwinCore` (ros.md):
 
 * parameters (:mod:`athena_ros.ros.params`) → scenario and
   :class:`~athena_ros.ros.twin.TwinSettings`;
-* input topics → :meth:`TwinCore.receive`, stamped with the ROS clock at
-  reception (with ``use_sim_time``: the last ``/clock`` value);
+* the Float64 input topics → :meth:`TwinCore.receive`, stamped with the ROS
+  clock at reception (with ``use_sim_time``: the last ``/clock`` value);
+  ``surface/joint_states`` (sensor_msgs/JointState) → the same inputs, stamped
+  with its header stamp (:mod:`athena_ros.ros.joint_states`);
+* every input is subscribed best effort (a best-effort subscription matches
+  sensor-data and reliable publishers alike); a publisher that cannot match
+  (a QoS the subscription cannot accept, after ``qos_overrides``, or another
+  message type) is reported on the input's ``/diagnostics`` status;
 * a steady (wall) timer at ``tick_rate`` → :meth:`TwinCore.advance_to` the
-  current ROS clock, then the new output samples and alarm lines are
-  published (and recorded);
+  current ROS clock less ``input_delay`` (so a stamped input that arrives up to
+  that late still takes effect at its stamp), then the new output samples and
+  alarm lines are published (and recorded);
 * a 1 Hz wall timer → ``/diagnostics`` (real-time factor, lag, overruns,
   input ages, iterations, CPU share);
 * robustness (docs/ros.md "Robustness"): unknown parameter names, an unreadable
@@ -17,9 +24,13 @@ A thin adapter around :class:`~athena_ros.ros.twin.TwinCore` (ros.md):
   dt at start-up warns at once (``REAL TIME``); no ``/clock`` with
   ``use_sim_time`` is an ERROR and a ``NO CLOCK`` alarm; messages the
   transport lost (gaps in the publisher's sequence numbers) are counted;
-* ``record: true`` → every input (as received, stamped with its reception
-  time) and every output go to a rosbag2 MCAP bag in ``record_dir``, closed
-  cleanly on SIGINT / SIGTERM.
+* ``record: true`` → every input (as received, at its reception time; a
+  JointState keeps its header stamp inside) and every output go to a rosbag2
+  MCAP bag in ``record_dir``, closed cleanly on SIGINT / SIGTERM;
+* ``foxglove_port`` > 0 → a Foxglove WebSocket server with every topic
+  (:mod:`athena_ros.ros.foxglove_view`);
+* a whole number given for a double parameter (``publish_rate: 50``) is taken
+  as that double, at start (``-p``, ``--params-file``) and at run time.
 
 Run: ``athena_twin --ros-args --params-file config/twin.yaml -p scenario:=well.yaml``
 (or ``athena twin ...``, or ``ros2 run athena_ros twin ...``).
@@ -49,21 +60,31 @@ from rcl_interfaces.msg import (
 )
 from rclpy.clock import Clock, ClockType
 from rclpy.context import Context
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSCompatibility,
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_check_compatible,
+)
+from rclpy.qos_overriding_options import QoSOverridingOptions
 from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension, String
 
 from athena_ros.bag import BagWriter, DiagnosticEntry, ScenarioRecord
 from athena_ros.errors import AthenaError, InputError
-from athena_ros.ros import params, topics
+from athena_ros.ros import joint_states, params, topics
 from athena_ros.ros.topics import QosKind, TopicSpec
-from athena_ros.ros.twin import ERROR, NS, OK, InputKind, Sample, TwinCore, TwinSettings, window_stats
+from athena_ros.ros.twin import ERROR, NS, OK, WARN, InputKind, Sample, TwinCore, TwinSettings, window_stats
 
 NODE_NAME = "athena_twin"
 #: Wall time one tick may spend stepping before it yields to the executor, s.
@@ -124,6 +145,8 @@ class TwinNode(Node):
 
     def __init__(self, *, context: Context | None = None, cli_args: Sequence[str] | None = None) -> None:
         super().__init__(NODE_NAME, context=context, cli_args=list(cli_args) if cli_args else None)
+        self._retype_overrides()
+        self.add_pre_set_parameters_callback(self._retype_changes)
         for spec in params.PARAMS:
             self.declare_parameter(spec.name, spec.default, descriptor(spec))
         # rclpy silently ignores overrides (-p, --params-file) of undeclared names: refuse them
@@ -145,21 +168,33 @@ class TwinNode(Node):
                 "and skip model time. Raise dt or coarsen the mesh (solver.element_length)."
             )
 
+        self.input_delay_ns = round(float(values["input_delay"]) * NS)
         self._pub: dict[str, Any] = {}
         for topic in topics.OUTPUTS + (topics.DIAGNOSTICS,):
             self._pub[topic.name] = self.create_publisher(self._msg_class(topic), topic.name, qos_profile(topic.qos))
         self._resolved = {spec.name: self.resolve_topic_name(spec.name) for spec in topics.ALL_TOPICS}
+        self.view: Any = None
+        self._view_md = False  # a Foxglove client subscribed to string/md: send it again (server thread sets it)
+        if int(values["foxglove_port"]) > 0:
+            from athena_ros.ros.foxglove_view import FoxgloveView
+
+            self.view = FoxgloveView({self._resolved[t.name]: t for t in topics.ALL_TOPICS},
+                                     host=str(values["foxglove_host"]), port=int(values["foxglove_port"]),
+                                     name=self.get_fully_qualified_name(), on_subscribe=self._on_view_subscribe)
         # Our own /clock subscription: knows that a clock exists even when it reads 0 (bags from t = 0).
         self._clock_ns: int | None = None
         self._clock_wall: float | None = None  # monotonic time of the last /clock
         self._started_wall = time.monotonic()
         if self.sim_time:
             self.create_subscription(ClockMsg, "/clock", self._on_clock, qos_profile(QosKind.SENSOR))
-        self._last_sequence: dict[InputKind, int] = {}
+        self._last_sequence: dict[str, int] = {}
+        #: Each input subscription's QoS (after qos_overrides) and what its event callbacks reported.
+        self._input_qos: dict[str, QoSProfile] = {}
+        self._qos_events: dict[str, dict[str, Any]] = {}
+        self._joints = _JointStateStats()
         for kind in InputKind:
-            self.create_subscription(
-                Float64, kind.value, self._input_callback(kind), qos_profile(kind.topic.qos), raw=True
-            )
+            self._subscribe_input(kind.topic, Float64, self._input_callback(kind))
+        self._subscribe_input(topics.JOINT_STATES, JointState, self._on_joint_state)
 
         self.bag: BagWriter | None = None
         self.bag_path: Path | None = None
@@ -181,14 +216,16 @@ class TwinNode(Node):
         self._lags: deque[float] = deque(maxlen=10_000)
         self._tick_periods: deque[float] = deque(maxlen=10_000)
         self._last_tick_wall: float | None = None
+        self._last_clock: int | None = None
         self._window = self._window_start()
         self.ticks = 0
         self.last_diagnostics: dict[str, float] = {}
         self.get_logger().info(
             f"scenario {self.scenario_path} ({self.scenario.name}): {self.core.node_md.size} nodes, "
             f"dt {self.settings.dt:g} s, publish {1 / self.settings.publish_interval:g} Hz, "
-            f"{'sim' if self.sim_time else 'wall'} time"
+            f"{'sim' if self.sim_time else 'wall'} time, input_delay {self.input_delay_ns / NS:g} s"
             + (f", recording to {self.bag_path}" if self.bag_path else "")
+            + (f", Foxglove on ws://{self.view.host}:{self.view.port}" if self.view is not None else "")
         )
 
     # -- helpers
@@ -202,6 +239,82 @@ class TwinNode(Node):
         if self.sim_time:
             return self._clock_ns
         return int(self.get_clock().now().nanoseconds)
+
+    def target_ns(self, now: int) -> int:
+        """Where the model is advanced to at clock ``now``: ``input_delay`` behind it."""
+        return now - self.input_delay_ns
+
+    # -- parameters: whole numbers for doubles
+    def _retype_overrides(self) -> None:
+        """``-p publish_rate:=50`` / ``publish_rate: 50`` arrive as integers; rclpy would refuse them for a
+        double parameter: take them as the double (params.as_declared) before the parameters are declared."""
+        overrides = getattr(self, "_parameter_overrides", None)
+        if not isinstance(overrides, dict):
+            return
+        for name, override in list(overrides.items()):
+            spec = params.BY_NAME.get(name)
+            if spec is not None and spec.kind is float and override.type_ is Parameter.Type.INTEGER:
+                overrides[name] = Parameter(name, Parameter.Type.DOUBLE, float(override.value))
+
+    @staticmethod
+    def _retype_changes(changes: list[Parameter]) -> list[Parameter]:
+        """The same at run time (``ros2 param set /athena_twin publish_rate 50``): rclpy's pre-set callback."""
+        out = []
+        for p in changes:
+            spec = params.BY_NAME.get(p.name)
+            if spec is not None and spec.kind is float and p.type_ is Parameter.Type.INTEGER:
+                p = Parameter(p.name, Parameter.Type.DOUBLE, float(p.value))
+            out.append(p)
+        return out
+
+    # -- input subscriptions and their QoS
+    def _subscribe_input(self, spec: TopicSpec, msg_class: type, callback: Any) -> None:
+        """A best-effort subscription (``qos_overrides`` may change its reliability, history, depth) with
+        event callbacks that note publishers it cannot match."""
+        qos = qos_profile(spec.qos)
+        name = spec.name
+        events = SubscriptionEventCallbacks(
+            incompatible_qos=lambda info: self._on_incompatible_qos(name, info),
+            incompatible_type=lambda info: self._on_incompatible_type(name, info),
+        )
+        self.create_subscription(msg_class, name, callback, qos, raw=True, event_callbacks=events,
+                                 qos_overriding_options=QoSOverridingOptions.with_default_policies())
+        self._input_qos[name] = qos  # rclpy applied the overrides to this profile in place
+
+    def _on_incompatible_qos(self, topic: str, info: Any) -> None:
+        event = self._qos_events.setdefault(topic, {})
+        event["qos"] = int(info.total_count)
+        policy = getattr(info, "last_policy_kind", None)
+        event["policy"] = str(getattr(policy, "name", policy)).removeprefix("RMW_QOS_POLICY_").lower()
+        self.get_logger().warning(
+            f"{topic}: a publisher's QoS is incompatible with this subscription ({event['policy']}); "
+            "its messages never arrive", throttle_duration_sec=10.0)
+
+    def _on_incompatible_type(self, topic: str, info: Any) -> None:
+        self._qos_events.setdefault(topic, {})["type"] = int(info.total_count)
+        self.get_logger().warning(f"{topic}: a publisher has another message type; its messages never arrive",
+                                  throttle_duration_sec=10.0)
+
+    def unmatched_publishers(self, spec: TopicSpec) -> list[str]:
+        """Why each publisher of input ``spec`` cannot reach the node (another type, or a QoS the
+        subscription cannot accept), from the ROS graph; empty when every one matches."""
+        topic = self._resolved[spec.name]
+        qos = self._input_qos.get(spec.name)
+        out = []
+        for info in self.get_publishers_info_by_topic(topic):
+            who = f"{info.node_namespace.rstrip('/')}/{info.node_name}"
+            if info.topic_type != spec.msgtype:
+                out.append(f"{who} publishes {info.topic_type}, not {spec.msgtype}")
+                continue
+            if qos is not None:
+                compatibility, reason = qos_check_compatible(info.qos_profile, qos)
+                if compatibility == QoSCompatibility.ERROR:
+                    out.append(f"{who}: QoS incompatible with the subscription ({reason.strip()})")
+        return out
+
+    def _on_view_subscribe(self, topic: str) -> None:
+        if topic == self._resolved[topics.STRING_MD.name]:
+            self._view_md = True
 
     def _window_start(self) -> dict[str, float]:
         return {"wall": time.monotonic(), "cpu": time.process_time(), "model": self.core.model_time,
@@ -250,8 +363,11 @@ class TwinNode(Node):
     def _publish(self, spec: TopicSpec, msg: Any, stamp_ns: int) -> None:
         data = serialize_message(msg)
         self._pub[spec.name].publish(data)
+        topic = self._resolved[spec.name]
         if self.bag is not None:
-            self.bag.write_raw(self._resolved[spec.name], stamp_ns, data)
+            self.bag.write_raw(topic, stamp_ns, data)
+        if self.view is not None:
+            self.view.log(topic, data, stamp_ns)
 
     # -- callbacks
     def _input_callback(self, kind: InputKind) -> Any:
@@ -259,18 +375,56 @@ class TwinNode(Node):
 
         def on_message(data: bytes, info: Any) -> None:
             now = self.now_ns()
-            self._count_lost(kind, info)
+            self._count_lost(kind.topic, info, (kind,))
             value = deserialize_message(data, Float64).data
-            stamp = now if self.core.started else None
-            rejection = self.core.receive(kind, value, stamp)
-            if rejection is not None:
-                self.get_logger().warning(f"rejected {kind.value}: {rejection.reason}", throttle_duration_sec=1.0)
-            if self.bag is not None:
-                self.bag.write_raw(topic, now if now is not None else 0, data)
+            self._receive(kind, value, now if self.core.started else None)
+            self._record_input(topic, data, now)
 
         return on_message
 
-    def _count_lost(self, kind: InputKind, info: Any) -> None:
+    def _receive(self, kind: InputKind, value: float, stamp: int | None) -> None:
+        rejection = self.core.receive(kind, value, stamp)
+        if rejection is not None:
+            self.get_logger().warning(f"rejected {kind.value}: {rejection.reason}", throttle_duration_sec=1.0)
+
+    def _record_input(self, topic: str, data: bytes, now: int | None) -> None:
+        """An input as received: into the bag at its reception time, and to the live view."""
+        stamp = now if now is not None else 0
+        if self.bag is not None:
+            self.bag.write_raw(topic, stamp, data)
+        if self.view is not None:
+            self.view.log(topic, data, stamp)
+
+    def _on_joint_state(self, data: bytes, info: Any) -> None:
+        """``surface/joint_states``: its inputs at its header stamp (joint_states.effective_stamp)."""
+        now = self.now_ns()
+        msg = deserialize_message(data, JointState)
+        found = joint_states.joint_state_inputs(msg)
+        self._count_lost(topics.JOINT_STATES, info, tuple(kind for kind, _ in found.values))
+        stamp: int | None = None
+        if now is not None and self.core.started:
+            stamp, why = joint_states.effective_stamp(found.stamp_ns, now)
+            if why is not None:
+                self._joints.replaced += 1
+                self._joints.last_replaced = why
+                self.get_logger().warning(f"{topics.JOINT_STATES.name}: {why}", throttle_duration_sec=5.0)
+            elif found.values and stamp < self.core.model_stamp_ns:
+                self._joints.late += 1
+        self._joints.note(found, now)
+        if found.problems or found.unknown:
+            self.get_logger().warning(
+                f"{topics.JOINT_STATES.name}: " + "; ".join(
+                    list(found.problems) + ([f"unknown joints {', '.join(found.unknown)} ignored"]
+                                            if found.unknown else [])), throttle_duration_sec=10.0)
+        for kind, value in found.values:
+            self._receive(kind, value, stamp)
+        self._record_input(self._resolved[topics.JOINT_STATES.name], data, now)
+        if self.view is not None:  # the Float64 input channels also show the values taken from here
+            for kind, value in found.values:
+                self.view.log(self._resolved[kind.value], serialize_message(Float64(data=value)),
+                              stamp if stamp is not None else (now or 0))
+
+    def _count_lost(self, spec: TopicSpec, info: Any, kinds: tuple[InputKind, ...]) -> None:
         """Count the messages the transport dropped: gaps in the publisher's sequence numbers.
 
         A full subscription queue (a burst) overwrites the oldest messages; DDS numbers every
@@ -281,10 +435,14 @@ class TwinNode(Node):
         sequence = info.get("publication_sequence_number") if isinstance(info, dict) else None
         if not isinstance(sequence, int):
             return
-        last = self._last_sequence.get(kind)
-        self._last_sequence[kind] = sequence
-        if last is not None and sequence > last + 1 and self.count_publishers(self._resolved[kind.value]) <= 1:
-            self.core.count_dropped(kind, sequence - last - 1)
+        last = self._last_sequence.get(spec.name)
+        self._last_sequence[spec.name] = sequence
+        if last is not None and sequence > last + 1 and self.count_publishers(self._resolved[spec.name]) <= 1:
+            lost = sequence - last - 1
+            if spec is topics.JOINT_STATES:
+                self._joints.dropped += lost
+            for kind in kinds:
+                self.core.count_dropped(kind, lost)
 
     def _tick(self) -> None:
         wall = time.monotonic()
@@ -298,21 +456,33 @@ class TwinNode(Node):
             self._publish_alarms()
             return
         if not self.core.started:
+            # model time 0 is the clock now (as the replay's is the bag's first message); it steps once
+            # the clock is input_delay past it
             self.core.start(now)
             self._publish(topics.STRING_MD, float_array(self.core.node_md), now)
             self._window = self._window_start()
-        elif now < self.core.model_stamp_ns - self.settings.dt_ns:
-            self.get_logger().warning("the clock went backwards; holding the model until it catches up",
-                                      throttle_duration_sec=5.0)
         else:
-            self.core.advance_to(now, deadline=time.perf_counter() + TICK_BUDGET)
+            if self._last_clock is not None and now < self._last_clock:
+                self.get_logger().warning(
+                    f"the clock went backwards by {(self._last_clock - now) / NS:.3f} s; holding the model until "
+                    "it catches up", throttle_duration_sec=5.0)
+            # a clock behind the model holds it (advance_to takes no step then)
+            self.core.advance_to(self.target_ns(now), deadline=time.perf_counter() + TICK_BUDGET)
+        self._last_clock = now
         self.ticks += 1
-        for sample in self.core.pop_samples():
+        samples = self.core.pop_samples()
+        for sample in samples:
             self._publish_sample(sample)
+        if self._view_md and self.view is not None:
+            self._view_md = False
+            self.view.log(self._resolved[topics.STRING_MD.name], serialize_message(float_array(self.core.node_md)),
+                          self.core.model_stamp_ns)
+        if samples and self.view is not None:
+            self.view.time(samples[-1].stamp_ns)
         self._publish_alarms()
         after = self.now_ns()
         if after is not None:
-            self._lags.append(max(0, after - self.core.model_stamp_ns) / NS)
+            self._lags.append(max(0, self.target_ns(after) - self.core.model_stamp_ns) / NS)
 
     def _publish_alarms(self) -> None:
         for event in self.core.pop_alarms():
@@ -389,11 +559,16 @@ class TwinNode(Node):
         cost = values.get("window_step_cost_us")
         if cost is not None and "REAL TIME" in self.core.active_alarms and values["window_skipped_s"] == 0.0:
             self.core.check_real_time(cost * 1e-6, stamp_ns=now)  # clears it once steps fit (never raises it)
-        entries = self.core.diagnostics(now, values)
+        values["input_delay_s"] = self.input_delay_ns / NS
+        values["late_inputs"] = float(self.core.late_inputs)
+        # the core lives input_delay behind the clock: its lag and the inputs' ages are taken there
+        entries = self.core.diagnostics(self.target_ns(now), values)
         if self.sim_time and "NO CLOCK" in self.core.active_alarms:
             timing = entries[0]
             entries[0] = timing._replace(level=max(timing.level, 1),
                                          message=self.core.active_alarms["NO CLOCK"] + "; " + timing.message)
+        entries.insert(1 + len(InputKind), self._joints.entry(now))
+        entries = self._with_unmatched_publishers(entries)
         msg = DiagnosticArray()
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(now, NS)
         msg.status = [self._status(e) for e in entries]
@@ -410,11 +585,42 @@ class TwinNode(Node):
             DiagnosticEntry(ERROR if waiting else (1 if active else OK), "athena_twin: alarms",
                             f"{len(active)} active" if active else "none", dict(active)),
         ]
+        entries = self._with_unmatched_publishers(entries)
         stamp = time.time_ns()
         msg = DiagnosticArray()
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp, NS)
         msg.status = [self._status(e) for e in entries]
         self._publish(topics.DIAGNOSTICS, msg, stamp)
+
+    def _with_unmatched_publishers(self, entries: list[DiagnosticEntry]) -> list[DiagnosticEntry]:
+        """Each input's status says which publishers cannot reach it (ERROR: their data never arrives);
+        an input without a status of its own (before the model starts) gets one."""
+        by_name = {e.name: i for i, e in enumerate(entries)}
+        for spec in topics.INPUTS:
+            problems = self.unmatched_publishers(spec)
+            events = self._qos_events.get(spec.name, {})
+            if not problems and not events:
+                continue
+            name = f"athena_twin: input {spec.name}"
+            index = by_name.get(name)
+            if index is None:
+                entries.insert(len(entries) - 1, DiagnosticEntry(OK, name, "", {}))
+                index = len(entries) - 2
+                by_name = {e.name: i for i, e in enumerate(entries)}
+            entry = entries[index]
+            extra = {**entry.values, "unmatched_publishers": str(len(problems)),
+                     "incompatible_qos_events": str(events.get("qos", 0)),
+                     "incompatible_type_events": str(events.get("type", 0))}
+            if "policy" in events:
+                extra["last_incompatible_policy"] = str(events["policy"])
+            level, text = entry.level, entry.message
+            if problems:
+                level = ERROR
+                text = (text + "; " if text else "") + (
+                    f"{len(problems)} publisher{'s' if len(problems) > 1 else ''} cannot reach the twin: "
+                    + "; ".join(problems))
+            entries[index] = entry._replace(level=level, message=text, values=extra)
+        return entries
 
     @staticmethod
     def _status(e: DiagnosticEntry) -> DiagnosticStatus:
@@ -427,10 +633,58 @@ class TwinNode(Node):
         )
 
     def close(self) -> None:
-        """Finish the bag (idempotent)."""
+        """Stop the live view and finish the bag (idempotent)."""
+        if self.view is not None:
+            self.view.close()
         if self.bag is not None and self.bag.is_open:
             self.bag.close()
             self.get_logger().info(f"bag closed: {self.bag_path} ({self.bag.message_count} messages)")
+
+
+class _JointStateStats:
+    """What ``surface/joint_states`` brought: counts for its ``/diagnostics`` status."""
+
+    def __init__(self) -> None:
+        self.received = 0
+        self.values = 0
+        self.replaced = 0  # stamps replaced by the arrival time (unset, or too far ahead)
+        self.late = 0  # stamps the model had already passed (taken at once)
+        self.dropped = 0
+        self.malformed = 0
+        self.unknown: set[str] = set()
+        self.last_replaced = ""
+        self.last_arrival: int | None = None
+        self.last_stamp: int | None = None
+
+    def note(self, found: joint_states.JointStateInputs, now: int | None) -> None:
+        self.received += 1
+        self.values += len(found.values)
+        self.malformed += bool(found.problems)
+        if len(self.unknown) < 16:
+            self.unknown.update(found.unknown)
+        self.last_arrival = now
+        self.last_stamp = found.stamp_ns
+
+    def entry(self, now: int) -> DiagnosticEntry:
+        name = f"athena_twin: input {topics.JOINT_STATES.name}"
+        values = {"received": str(self.received), "values": str(self.values), "stamps_replaced": str(self.replaced),
+                  "late": str(self.late), "dropped": str(self.dropped), "malformed": str(self.malformed),
+                  "unknown_joints": ", ".join(sorted(self.unknown)) or "none",
+                  "age_s": "never" if self.last_arrival is None else f"{max(0, now - self.last_arrival) / NS:.6f}",
+                  "last_stamp_s": "none" if self.last_stamp is None else f"{self.last_stamp / NS:.9f}"}
+        if not self.received:
+            return DiagnosticEntry(OK, name, "no data yet (optional: the Float64 topics work alone)", values)
+        level, notes = OK, []
+        if self.replaced:
+            level = WARN
+            notes.append(f"{self.replaced} stamps replaced by the arrival time ({self.last_replaced})")
+        if self.late:
+            notes.append(f"{self.late} stamps the model had passed (taken at once: raise input_delay)")
+        if self.malformed:
+            notes.append(f"{self.malformed} messages with malformed arrays")
+        if self.dropped:
+            notes.append(f"{self.dropped} lost by the transport")
+        return DiagnosticEntry(level, name, "; ".join(["ok", *notes]), values)
 
 
 class _Stop:

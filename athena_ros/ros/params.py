@@ -14,6 +14,8 @@ Values that would disable the twin are refused, not just ranged:
   ranged so that no setting can reject all motion or let absurd jumps through.
 
 An unknown name (``-p`` or in a params file) is an error with a suggestion.
+A whole number given for a ``float`` parameter (``publish_rate: 50``) is taken
+as that float (:func:`as_declared`), at start and at run time.
 """
 
 from __future__ import annotations
@@ -102,6 +104,13 @@ PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec(name="breaking_load_factor", kind=float, default=3.0, low=1.1, high=1000.0, read_only=False,
               description="tension beyond this multiple of a section's estimated breaking load (steel area x "
                           "135 ksi) is an implausible model state: alarm, ERROR, re-initialisation"),
+    ParamSpec(name="input_delay", kind=float, default=0.05, unit="s", low=0.0, high=1.0,
+              description="the model runs this far behind the clock, so that a stamped input (surface/joint_states) "
+                          "arriving up to this late still takes effect at its stamp"),
+    ParamSpec(name="foxglove_port", kind=int, default=0, low=0, high=65535,
+              description="TCP port of the embedded Foxglove WebSocket server (live view); 0 = off"),
+    ParamSpec(name="foxglove_host", kind=str, default="127.0.0.1",
+              description="address the Foxglove server listens on (0.0.0.0: every interface)"),
     ParamSpec(name="record", kind=bool, default=True, description="record a rosbag2 MCAP bag of the run"),
     ParamSpec(name="record_dir", kind=str, default="runs",
               description="directory in which each run's bag directory is created"),
@@ -113,6 +122,15 @@ PARAMS: tuple[ParamSpec, ...] = (
 )
 
 BY_NAME: Mapping[str, ParamSpec] = {p.name: p for p in PARAMS}
+
+
+def as_declared(spec: ParamSpec, value: ParamValue) -> ParamValue:
+    """``value`` as the parameter's type where that loses nothing: a whole number for a ``float``
+    parameter becomes a float (``publish_rate: 50`` in a params file, ``-p publish_rate:=50``,
+    ``ros2 param set ... publish_rate 50``); anything else is returned as is (and checked later)."""
+    if spec.kind is float and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    return value
 
 
 def resolve_scenario_path(value: str) -> Path:
@@ -242,8 +260,7 @@ def load_params_file(path: str | os.PathLike[str], node_name: str = "athena_twin
     for name, value in values.items():
         spec = BY_NAME.get(name)
         if spec is not None:
-            number = spec.kind is float and isinstance(value, int) and not isinstance(value, bool)
-            coerced: ParamValue = float(value) if number else value
+            coerced = as_declared(spec, value)
             problem = spec.check(coerced)
             if problem:
                 raise InputError(f"{file}: {problem}")

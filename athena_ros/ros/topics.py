@@ -16,7 +16,8 @@ class QosKind(enum.Enum):
     """The three QoS profiles of ros.md "QoS".
 
     * ``SENSOR``: a best-effort subscription, depth 10; it matches both
-      sensor-data (best effort) and reliable publishers (motion inputs).
+      sensor-data (best effort) and reliable publishers (every input: motion,
+      measurements, joint states).
     * ``RELIABLE``: reliable, volatile, keep last 10 (outputs).
     * ``LATCHED``: reliable, transient-local, keep last 1 (``string/md``).
     """
@@ -38,6 +39,7 @@ STRING = "std_msgs/msg/String"
 FLOAT64_ARRAY = "std_msgs/msg/Float64MultiArray"
 DIAGNOSTIC_ARRAY = "diagnostic_msgs/msg/DiagnosticArray"
 CLOCK = "rosgraph_msgs/msg/Clock"
+JOINT_STATE = "sensor_msgs/msg/JointState"
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -57,9 +59,9 @@ class TopicSpec:
         return self.name if self.name.startswith("/") else "/" + self.name
 
 
-def _input(name: str, unit: str, meaning: str, role: Role = Role.INPUT) -> TopicSpec:
-    qos = QosKind.SENSOR if role is Role.INPUT else QosKind.RELIABLE
-    return TopicSpec(name=name, msgtype=FLOAT64, role=role, qos=qos, unit=unit, meaning=meaning)
+def _input(name: str, unit: str, meaning: str, role: Role = Role.INPUT, msgtype: str = FLOAT64) -> TopicSpec:
+    """An input: subscribed best effort, so that sensor-data and reliable publishers both reach the twin."""
+    return TopicSpec(name=name, msgtype=msgtype, role=role, qos=QosKind.SENSOR, unit=unit, meaning=meaning)
 
 
 def _output(name: str, msgtype: str, unit: str, meaning: str, qos: QosKind = QosKind.RELIABLE) -> TopicSpec:
@@ -71,6 +73,13 @@ WINCH_POSITION = _input("surface/winch/position", "m", "depth counter, + into th
 TOP_DRIVE_SPEED = _input("surface/top_drive/speed", "rad/s", "rotary speed, + clockwise from above")
 HOOKLOAD_MEASURED = _input("surface/hookload", "N", "measured hook load", Role.MEASUREMENT)
 TORQUE_MEASURED = _input("surface/torque", "N*m", "measured surface torque", Role.MEASUREMENT)
+#: Stamped surface state (athena_ros.ros.joint_states): joint ``winch`` (position = depth counter,
+#: velocity = line speed, effort = measured hook load), joint ``top_drive`` (velocity = rotary
+#: speed, effort = measured torque); its header stamp is the model time of its values.
+JOINT_STATES = _input("surface/joint_states", "m, m/s, N; rad/s, N*m",
+                      "winch: position = depth counter, velocity = line speed, effort = measured hook load; "
+                      "top_drive: velocity = rotary speed, effort = measured torque; header stamp = model time",
+                      msgtype=JOINT_STATE)
 
 DOWNHOLE_TENSION = _output("downhole/tension", FLOAT64, "N", "effective tension at the downhole probe")
 DOWNHOLE_TORQUE = _output("downhole/torque", FLOAT64, "N*m", "torque at the bottom")
@@ -98,7 +107,10 @@ CLOCK_TOPIC = TopicSpec(
 MOTION_INPUTS: tuple[TopicSpec, ...] = (WINCH_VELOCITY, WINCH_POSITION, TOP_DRIVE_SPEED)
 #: Optional measurements, recorded and compared, never fed to the model.
 MEASUREMENTS: tuple[TopicSpec, ...] = (HOOKLOAD_MEASURED, TORQUE_MEASURED)
-INPUTS: tuple[TopicSpec, ...] = MOTION_INPUTS + MEASUREMENTS
+#: The std_msgs/Float64 inputs: one value each, stamped on arrival (one :class:`InputKind` each).
+FLOAT_INPUTS: tuple[TopicSpec, ...] = MOTION_INPUTS + MEASUREMENTS
+#: Every input topic: the Float64 ones and ``surface/joint_states`` (motion and measurements, stamped).
+INPUTS: tuple[TopicSpec, ...] = FLOAT_INPUTS + (JOINT_STATES,)
 #: The per-sample outputs, in publishing order (``string/md`` and ``alarms`` are event-driven).
 SAMPLE_OUTPUTS: tuple[TopicSpec, ...] = (
     DOWNHOLE_TENSION,

@@ -1061,10 +1061,13 @@ class TwinCore:
 
     # -- reporting
     def input_status(self, kind: InputKind, clock_ns: int) -> tuple[int, float | None, int, int]:
-        """(level by age, age s or None, received, rejected) of one input."""
+        """(level by age, age s or None, received, rejected) of one input.
+
+        The age is at least 0: the live node asks at its model target, ``input_delay`` behind the clock,
+        where an input received just now is still in the future."""
         entry = self._inputs[kind]
         age = self._age_ns(kind, clock_ns)
-        return entry.level, (None if age is None else age / NS), entry.received, entry.rejected
+        return entry.level, (None if age is None else max(0, age) / NS), entry.received, entry.rejected
 
     def input_value(self, kind: InputKind) -> float | None:
         return self._inputs[kind].value
