@@ -95,3 +95,36 @@ def test_athena_play_passes_ros_args_through(capsys: pytest.CaptureFixture[str])
     assert athena(["play", str(PICKUP), "--no-clock", "--wait", "0", "--ros-args", "-r", "no_separator"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "a remapping is FROM:=TO" in err
+
+
+def test_the_node_splits_its_recording_and_records_its_scenario(domain: int, tmp_path: Path) -> None:
+    """The twin (sim time, ``record_max_duration:=1.0``) fed by ``athena play`` of the 2.5 s pickup bag: its
+    recording is NAME_0.mcap … NAME_k.mcap (k ≥ 2), every file listed in metadata.yaml with counts adding up
+    to the bag's (which rosbags reads whole), each carrying the scenario; ``athena replay`` of the
+    recording without --scenario uses that scenario."""
+    import yaml
+    from rosbags.rosbag2 import Reader
+
+    from athena_ros.ros.testing import TwinProcess
+
+    scenario = DATA / "scenarios" / "cable_pickup.yaml"
+    values = {"scenario": scenario, "dt": 0.001, "publish_rate": 100.0, "use_sim_time": True, "record": True,
+              "record_dir": tmp_path / "runs", "record_max_duration": 1.0, "max_lag": 60.0}
+    with TwinProcess(domain, values, log=tmp_path / "twin.log") as twin, RosPeer(domain) as peer:
+        peer.wait_until(lambda: peer.node.count_subscribers(topics.WINCH_VELOCITY.name) > 0
+                        and peer.node.count_subscribers("/clock") > 0, 60.0, "the twin's subscriptions")
+        done = subprocess.run([sys.executable, "-m", "athena_ros.ros.player", str(PICKUP), "--wait", "30"],
+                              env=ros_environment(domain), capture_output=True, text=True, timeout=120)
+        assert done.returncode == 0, done.stdout + done.stderr
+        assert twin.stop() == 0, twin.output()
+    (bag,) = [p for p in (tmp_path / "runs").iterdir() if p.is_dir()]
+    info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    names = [f"{bag.name}_{k}.mcap" for k in range(len(info["relative_file_paths"]))]
+    assert info["relative_file_paths"] == names and len(names) >= 3
+    assert sorted(p.name for p in bag.glob("*.mcap")) == sorted(names)
+    assert sum(f["message_count"] for f in info["files"]) == info["message_count"] > 500
+    with Reader(bag) as reader:
+        assert sum(1 for _ in reader.messages()) == info["message_count"]
+    record = bags.recorded_scenario(bag)
+    assert record is not None and record.text == scenario.read_text()
+    assert athena(["replay", str(bag), "--out", str(tmp_path / "replayed"), "--no-plots", "--publish-rate", "100"]) == 0
