@@ -204,3 +204,47 @@ def test_axial_breakaway_is_the_static_capacity_of_the_whole_bha() -> None:
         assert pull > MU_D * BHA_WEIGHT + 0.8 * (MU_S - MU_D) * BHA_WEIGHT
         pulls.append(pull)
     assert max(pulls) / min(pulls) < 1.03
+
+
+@pytest.mark.parametrize("element_length", [50.0 * FOOT, 25.0 * FOOT])
+def test_a_long_stuck_cable_first_slips_over_its_transfer_length(element_length: float) -> None:
+    """A long flexible stretch does not break away as one body (engine docstring, bar on an elastic foundation).
+
+    6,000 ft of the reference cable at rest in a straight, dry 60° hole (stuck everywhere, n = w·sin I per
+    length), pulled slowly from the surface.  Contacts of presliding displacement δ spread the pull over
+    ``ℓ = sqrt(δ/(μ_s·n·c))`` (c = the stretch coefficient, 1/EA), so the top of the stuck cable first slips
+    when the pull has grown by ``μ_s·n·ℓ`` (≈ 270 N here), within one element's capacity μ_s·n·h of it,
+    not at the whole stretch's μ_s·n·L (≈ 2,230 N).
+    """
+    from conftest import CABLE_STRETCH, CABLE_WEIGHT, cable
+
+    from athena_ros.model.engine import PRESLIDING_DISPLACEMENT, SurfaceCommand
+
+    inclination = math.radians(60.0)
+    length = 6000.0 * FOOT
+    scenario = make_scenario(
+        (cable(length),),
+        shape=WellShape.SURVEY,
+        well={"stations": ((0.0, inclination, 0.0), (length + 100.0 * FOOT, inclination, 0.0))},
+        depth=length + 100.0 * FOOT,
+        element_length=element_length,
+        friction=FrictionSpec(dynamic=0.25, static=0.30),
+    )
+    engine = Engine(scenario)
+    n = CABLE_WEIGHT * math.sin(inclination)
+    transfer = math.sqrt(PRESLIDING_DISPLACEMENT / (0.30 * n * CABLE_STRETCH))
+    expected = 0.30 * n * transfer
+    assert engine.state.stuck[1:].all()
+    pull0 = float(engine.state.tension[0])
+    dt = 1e-3
+    held = 0.0  # the largest pull the stuck cable held, N
+    for k in range(1, 2001):
+        engine.step(dt, SurfaceCommand(position=-2.0 * FT_PER_MIN * k * dt))
+        if not engine.state.stuck[1]:
+            break
+        held = float(engine.state.tension[0]) - pull0
+    else:
+        pytest.fail("the top of the stuck cable never slipped")
+    slipped_at = held
+    assert slipped_at == pytest.approx(expected, abs=0.30 * n * element_length + 0.02 * expected)
+    assert slipped_at < 0.2 * 0.30 * n * length

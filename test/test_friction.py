@@ -8,7 +8,8 @@ Cases, each against a law it must obey:
 * Coulomb friction leaves the period of a yo-yo unchanged while it decays;
 * rotation reduces axial drag (the sliding direction combines v and ω·r);
 * friction does not chatter: no node's velocity flips sign step after step;
-* working tension down delivers more tension to a stuck tool than a single pickup.
+* working tension down returns the stuck tool's tension to what the single pickup
+  left there (Coulomb hysteresis; docs/physics-notes.md), not the paper's +30 %.
 """
 
 from __future__ import annotations
@@ -217,21 +218,26 @@ def test_friction_does_not_chatter() -> None:
         assert int(alternating.sum()) == 0
 
 
-def test_working_tension_down_beats_a_single_pickup() -> None:
-    """Working tension down (issue 3): pick up 100 ft, lower 25, pick up, lower 6.25, pick up.
+def test_working_tension_down_returns_to_the_single_pickup_tension() -> None:
+    """Working tension down (issue 3, 7): pick up 100 ft, lower 25, pick up, lower 6.25, pick up.
 
-    The tension trapped by static friction in the lower cable means the
-    worked line ends with more tension at the stuck tool than the first
-    pickup to the same surface position left there.
+    Quasi-static Coulomb soft string (docs/physics-notes.md): every node that
+    moves up carries μ_d·N against the motion, so re-picking up to the same
+    surface position rebuilds the first pickup's tension profile; the
+    slack-offs reverse the friction only part of the way down, and the stuck
+    tool's tension (the cablehead) keeps its first-pickup value.  Static
+    friction adds only (μ_s − μ_d)·N over a transfer length at the slip fronts
+    (tens of lbf, and not at the tool).  So: within 1 %, and the first pickup
+    did reach the tool.  (The paper reports 5,500 → 7,150 lbf, +30 %.)
     """
     scenario = load_scenario("config/scenarios/working_tension_s_well.yaml")
     scenario = replace(scenario, solver=replace(scenario.solver, element_length=400 * FT, dt=0.01))
     result = simulate(scenario)
     t = result.time
-    tool = result["bottom.tension"]
+    tool = result["cablehead.tension"]
     after_first_pickup = tool[np.argmin(np.abs(t - 129.0))]
     after_working = tool[-1]
     assert after_first_pickup > tool[0] + 5000 * LBF  # the pickup did reach the tool
-    assert after_working > after_first_pickup
+    assert after_working == pytest.approx(after_first_pickup, rel=0.01)
     assert result["stuck_nodes"][-1] > 0
     assert result.scenario.bottom == BottomSpec(condition=BottomCondition.STUCK)

@@ -64,25 +64,27 @@ the hold spring of the first stuck node it reaches: the static friction of a
 stuck stretch is statically indeterminate, and the hold springs resolve it in
 the worst way, all on one node.  Tested node by node, a stiff BHA then peels
 off one node at a time at μ_s·N_i above its dynamic drag, and its breakaway
-falls towards μ_d·ΣN·r as the elements shrink.  Physically the load spreads
-along the stretch over the load-transfer length ``ℓ ≈ sqrt(EA·δ/(μ_s·n))`` set
-by the contacts' tangential compliance (δ the presliding displacement, n the
-normal force per length); a stretch shorter than ℓ (a BHA, a tool string)
-mobilises its contacts together and breaks away as one body at μ_s·ΣN.  The
-soft-string model does not resolve δ, so it takes this rigid-body limit for
-every run of consecutive stuck nodes the string holds together
-(:meth:`Engine._slipping_runs`): the run slips when the resultant of its summed
-hold reactions exceeds its summed capacity, and all its nodes slide against
-it.  The step's own solve then sorts out what moves with the load: a stiff run
-moves as one (its elements carry the load on within the step), while the far
-nodes of a flexible run, which feel only their own friction, reverse and stick
-again at once (the rule above), so a released cable still peels from its
-loaded end.  What the run test adds for a long flexible stretch is that, until
-its summed capacity is reached, it holds a load at its end that its first
-nodes could not hold alone: the rigid-body limit, an upper bound on the static
-hold of a stretch much longer than ℓ (docs/physics-notes.md, working tension
-down).  test_breakaway.py checks breakaway, stick-slip period and peak speed
-against the torsional pendulum at 100, 50 and 25 ft elements.
+falls towards μ_d·ΣN·r as the elements shrink.  Physically a stretch spreads
+the load over its contacts as far as their tangential compliance lets it: a
+contact slides after a presliding displacement δ (wall climbing of a pipe
+turned on the low side, shear of the mud cake), and a stretch of length L
+spreads a load at its end over the transfer length ``ℓ = sqrt(δ/(μ_s·n·c))``
+(n the normal force per length, c = 1/EA axially, r²/GJ in rotation: a bar on
+an elastic foundation of stiffness μ_s·n/δ).  A stretch shorter than ℓ
+mobilises all its contacts together and breaks away as one body at μ_s·ΣN; a
+longer one first slips at its loaded end, at μ_s·n·ℓ, and yields piece by
+piece.  So (:meth:`Engine._slipping_runs`): consecutive stuck nodes that
+the string holds together form a run, cut from its top into pieces no longer
+than that transfer length; a piece slips when the resultant of its summed hold
+reactions exceeds its summed capacity, and all its nodes slide against it.
+The step's own solve then sorts out what moves with the load: a stiff piece
+moves as one, nodes that feel only their own friction reverse and stick again
+(the rule above).  δ = :data:`PRESLIDING_DISPLACEMENT` (1 cm, not measured)
+makes ℓ ~140 m of 8 in drill collars in torsion and 90–290 m of wireline
+cable: a BHA of a few hundred feet breaks away as one body, a stuck cable in
+pieces.  test_breakaway.py checks breakaway, stick-slip period and
+peak speed against the torsional pendulum at 100, 50 and 25 ft elements;
+docs/physics-notes.md gives the argument and the numbers.
 """
 
 from __future__ import annotations
@@ -123,6 +125,9 @@ BoolArray = NDArray[np.bool_]
 HOLD_FACTOR = 1e6
 #: Below this bottom speed (rad/s) a bit torque is applied as a linear (viscous) law, to avoid chatter.
 BIT_TORQUE_REFERENCE_SPEED = 0.1
+#: Presliding displacement δ of a wall contact, m: how far a stuck stretch may deform under its own static
+#: friction and still break away as one body (the length it holds together; module docstring).
+PRESLIDING_DISPLACEMENT = 0.01
 #: Fixed-point iterations the initial equilibrium may take (T ↔ N) before it raises.
 EQUILIBRIUM_ITERATIONS = 200
 
@@ -308,6 +313,7 @@ class Engine:
         #: A node touches the wall (and can stick) when its normal force exceeds this numerical zero, N:
         #: round-off of T·Δt̂ on a straight hole or of a weightless piece must not make a contact.
         self.contact_floor = 1e-9 * max(float(np.max(np.abs(mesh.node_buoyed_weight))), 1e-300)
+        self.rigid_measure = self._rigid_measure()
         self.stick_slip = friction is not None and friction.static is not None
 
         self.jar = self._jar_model()
@@ -583,6 +589,30 @@ class Engine:
             tension[element] = k_mode * (u[element + 1] - u[element]) + r0
         return tension
 
+    def _rigid_measure(self) -> FloatArray:
+        """(n,) ``L_e²·c_e/δ`` per element: its share of the rigid-length measure of a stuck run.
+
+        Contacts that slide after a presliding displacement δ at μ_s·n per
+        length are an elastic foundation of stiffness μ_s·n/δ per length under
+        a string of compliance c per length (``1/EA`` axially, ``r²/GJ`` in
+        rotation, a twist θ sliding the surface by r·θ; the larger counts).  A
+        load at one end spreads over the transfer length
+        ``ℓ = sqrt(δ/(μ_s·n·c))``: a stretch shorter than ℓ moves as one body
+        (its own deformation under its static friction, ~μ_s·n·c·L²/2, stays
+        below δ/2), a longer one first slips at its loaded end, at
+        ``μ_s·n·ℓ = sqrt(μ_s·n·δ/c)``.  A stretch holds together while
+        ``Σ_e L_e·sqrt(μ_s·n_e·c_e/δ) ≤ 1`` over its elements; this returns
+        ``L_e²·c_e/δ``, which :meth:`_slipping_runs` multiplies by μ_s·n_e
+        under the root.
+        """
+        mesh = self.mesh
+        length = mesh.element_length
+        axial = 1.0 / np.maximum(self.k_axial * length, 1e-300)  # 1/EA
+        radius = mesh.element_property("outer_radius")
+        torsion = np.where(self.k_torsion > 0.0, radius**2 / np.maximum(self.k_torsion * length, 1e-300), 0.0)
+        compliance = np.maximum(axial, torsion)
+        return np.asarray(length**2 * compliance / PRESLIDING_DISPLACEMENT, dtype=float)
+
     def _slipping_runs(
         self,
         candidates: BoolArray,
@@ -608,6 +638,12 @@ class Engine:
         Its nodes then slide against the resultant, node i in the direction
         ``−(F, T·r_i/r̄²)`` (normalised): the sliding of a rigid body (see the
         module docstring for why runs, not nodes).
+
+        A run longer than what its contacts hold together (the transfer length
+        of :meth:`_rigid_measure`, a hundred metres or more of string for
+        δ = 1 cm) is cut, from its top, into pieces of at most that length,
+        each tested on its own: a stuck cable yields piece by piece from its
+        loaded end.
         """
         joined = candidates[:-1] & candidates[1:]
         if self.jar is not None and jar.state is not JarState.NONE and jar.state is not JarState.LATCHED and jar.free:
@@ -616,6 +652,18 @@ class Engine:
             joined[self.accelerator_model.element] = False
         start = candidates.copy()
         start[1:] &= ~joined
+        # Rigid-length pieces: Σ_e L_e·sqrt(μ_s·n_e·c_e/δ) over each run's elements from its top, cut at
+        # every whole unit (n_e: the mean normal force per length of the element's two nodes).
+        per_length = np.divide(normal, self.mesh.node_length, out=np.zeros_like(normal),
+                               where=self.mesh.node_length > 0)
+        n_element = 0.5 * (per_length[:-1] + per_length[1:])
+        measure = np.sqrt(self.mu_static * np.maximum(n_element, 0.0) * self.rigid_measure) * joined
+        along = np.concatenate([[0.0], np.cumsum(measure)])  # at each node, from the string's top
+        run = np.cumsum(start)
+        offset = np.zeros(along.size)
+        offset[candidates] = along[np.flatnonzero(start)][run[candidates] - 1]
+        piece = np.floor(along - offset)
+        start[1:] |= candidates[1:] & (piece[1:] != piece[:-1])
         label = np.cumsum(start) * candidates
         size = int(label.max()) + 1
         radius = self.mesh.node_radius

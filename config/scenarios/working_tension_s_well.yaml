@@ -1,8 +1,11 @@
 # Working tension down to a stuck tool in a 16,000 ft S-shaped well:
 # pick up 100 ft, lower 25 ft, pick up to 100 ft, lower 6.25 ft, pick up to
-# 100 ft (surface position, 50 ft/min, 10 s pauses). Static friction traps
-# tension in the lower cable, so working the line delivers more tension to
-# the stuck tool than the single pickup does (sticking velocity 0.01 ft/min).
+# 100 ft (surface position, 50 ft/min, 10 s pauses; sticking velocity
+# 0.01 ft/min). The paper reports the tool tension rising from 5,500 to
+# 7,150 lbf; here the first pickup leaves ~7,260 lbf at the cablehead and
+# working the line does not change it: the slack-offs reverse the friction
+# only down to ~10,700 ft and each pickup rebuilds the same sliding profile
+# (docs/physics-notes.md, "Working tension down").
 name: Working tension down to a stuck tool, S-shaped well
 well:
   shape: s_shape
