@@ -889,11 +889,18 @@ def _listed_files(root: Path) -> list[Path] | None:
     return files
 
 
+def _split_order(path: Path) -> tuple[str, int, str]:
+    """Files of a split bag in their order (``NAME_2.mcap`` before ``NAME_10.mcap``), others by name."""
+    stem, sep, index = path.stem.rpartition("_")
+    return (stem, int(index), path.name) if sep and index.isdigit() else (path.stem, -1, path.name)
+
+
 def bag_files(path: str | os.PathLike[str], *, strict: bool = True) -> list[Path]:
     """The MCAP files of a bag: a ``.mcap`` file itself, or a rosbag2 directory's files.
 
     A directory's ``metadata.yaml`` names its files; without one (a recorder
-    killed before writing it) every ``*.mcap`` in it is used, in name order.
+    killed before writing it) every ``*.mcap`` in it is used, in name order
+    (the parts of a split bag by their number).
     A metadata file that is not usable is a :class:`BagError` naming the key;
     with ``strict=False`` (repair) it is ignored and the ``*.mcap`` files are used.
     """
@@ -912,7 +919,7 @@ def bag_files(path: str | os.PathLike[str], *, strict: bool = True) -> list[Path
         if strict:
             raise
         listed = None
-    files = listed or sorted(p for p in root.glob("*.mcap") if p.is_file())
+    files = listed or sorted((p for p in root.glob("*.mcap") if p.is_file()), key=_split_order)
     missing = [f for f in files if not f.is_file()]
     if missing or not files:
         msg = f"bag {root} has no MCAP file" + (f" ({missing[0].name} is missing)" if missing else "")
@@ -1353,7 +1360,8 @@ def write_simulation_bag(
 ) -> Path:
     """Write a simulation as the live node's topics (scenario.md ``run/``); stamps are sim time.
 
-    One message per output sample on every sample output, the commanded
+    The scenario file (``scenario.source``) is recorded (:class:`ScenarioRecord`), so ``athena replay
+    run/`` needs no ``--scenario``.  One message per output sample on every sample output, the commanded
     surface motion on ``surface/winch/velocity`` (and ``surface/top_drive/speed``
     where the run rotates), and ``string/md`` once at t = 0.  The downhole
     probe is ``downhole_node``, else the default of

@@ -344,3 +344,14 @@ def test_a_recorded_scenario_with_an_error_names_its_recorded_path_and_line(
     err = capsys.readouterr().err.strip().splitlines()
     assert err[0].startswith("athena replay: using the scenario recorded in")
     assert len(err) == 2 and str(bad.resolve()) in err[1] and "wel" in err[1]
+
+
+def test_a_split_bag_without_metadata_is_read_in_part_order(tmp_path: Path) -> None:
+    """A recorder killed before its metadata.yaml: the parts are taken by their number (_2 before _10), and
+    every message is read, in order."""
+    bag = _pickup_bag(tmp_path / "split", 12.0, max_bag_duration=1.0)
+    (bag / "metadata.yaml").unlink()
+    files = bags.bag_files(bag)
+    assert [f.name for f in files] == [f"split_{k}.mcap" for k in range(13)]
+    stamps = [m.timestamp_ns for m in bags.iter_bag(bag, decode=False)]
+    assert len(stamps) == 2402 and stamps == sorted(stamps)
