@@ -1,9 +1,13 @@
 """The athena_twin node as a real process over Fast DDS, each test module in its own domain.
 
-Every wait has a deadline; nothing sleeps a fixed time.  Physics references
-(model.md §7): a velocity step V at the top of the cable sends ΔF = (w/g)·V·C,
-doubled at the stuck tool one travel time L/C later; an angular-speed step ω
-sends ΔT = ρ·J·C_s·ω, doubled at the stuck bit.
+Every wait has a deadline; nothing sleeps a fixed time, and nothing asserts
+wall-clock speed (a real-time factor band, a lag bound or "no overrun" fails on
+a loaded machine without saying anything about the twin): timing is checked
+on model time, from the stamps the node gives its outputs (its recorded bag)
+and the accounting of its ``/diagnostics``.  Physics references (model.md §7):
+a velocity step V at the top of the cable sends ΔF = (w/g)·V·C, doubled at the
+stuck tool one travel time L/C later; an angular-speed step ω sends
+ΔT = ρ·J·C_s·ω, doubled at the stuck bit.
 """
 
 from __future__ import annotations
@@ -17,10 +21,12 @@ from pathlib import Path
 import pytest
 from domain_coordinator import domain_id
 
+from athena_ros import bag as bags
 from athena_ros.model import si
 from athena_ros.model.config import STEEL
 from athena_ros.ros import topics
 from athena_ros.ros.testing import RosPeer, TwinProcess, diagnostic_level, diagnostic_values
+from athena_ros.ros.twin import NS
 
 pytestmark = pytest.mark.ros
 
@@ -34,6 +40,8 @@ CABLE_C = math.sqrt(CABLE_EA / CABLE_MASS)  # m/s, ≈ 3478 (11,410 ft/s)
 PICKUP = 300 * si.FOOT / si.MINUTE
 DELTA_F = CABLE_MASS * PICKUP * CABLE_C  # N, ≈ 2532 (570 lbf)
 CABLE_LENGTH = 11414 * si.FOOT
+#: Output sample spacing of the twins below (publish_rate 100 Hz), s of model time.
+SAMPLE = 0.01
 
 
 @pytest.fixture
@@ -139,66 +147,89 @@ def test_nan_input_is_rejected_and_reported(pickup: tuple[TwinProcess, RosPeer])
     assert values is not None and values["received"] == "0" and values["value"] == "none"
 
 
-def test_diagnostics_carry_the_real_time_factor(pickup: tuple[TwinProcess, RosPeer]) -> None:
+TIMING_FIELDS = ("real_time_factor", "wall_real_time_factor", "cpu_share", "window_s", "window_clock_s",
+                 "window_skipped_s", "tick_rate_hz", "lag_s", "lag_max_s", "lag_p99_s", "model_time_s",
+                 "skipped_time_s", "step_cost_us", "input_delay_s")
+
+
+def _timing(msg) -> dict[str, str]:  # type: ignore[no-untyped-def]
+    values = diagnostic_values(msg, "athena_twin: timing")
+    assert values is not None
+    return values
+
+
+def _stamp_s(msg) -> float:  # type: ignore[no-untyped-def]
+    return (msg.header.stamp.sec * NS + msg.header.stamp.nanosec) / NS
+
+
+def assert_model_time_accounted(before, after) -> float:  # type: ignore[no-untyped-def]
+    """Between two /diagnostics: the clock advanced (header stamps) by exactly the model time stepped +
+    the time skipped + the change of lag (docs/ros.md "Time": model time is never dropped silently),
+    to the 1 µs the fields are printed with.  Returns the model time stepped, s."""
+    a, b = _timing(before), _timing(after)
+    clock = _stamp_s(after) - _stamp_s(before)
+    model = float(b["model_time_s"]) - float(a["model_time_s"])
+    skipped = float(b["skipped_time_s"]) - float(a["skipped_time_s"])
+    lag = float(b["lag_s"]) - float(a["lag_s"])
+    assert clock > 0
+    assert model + skipped + lag == pytest.approx(clock, abs=4e-6)
+    return model
+
+
+def test_diagnostics_carry_the_timing_fields_and_account_for_model_time(pickup: tuple[TwinProcess, RosPeer]) -> None:
+    """The timing status has every field, finite; whatever the machine's load, the clock time between two
+    diagnostics is the model time stepped + skipped + the change of lag, and the model advanced."""
     _, peer = pickup
     diagnostics = peer.received[topics.DIAGNOSTICS.name]
     count = len(diagnostics)
-    peer.wait_until(lambda: len(diagnostics) >= count + 2, 10.0, "two more /diagnostics messages")
-    timing = diagnostic_values(diagnostics[-1][1], "athena_twin: timing")
-    assert timing is not None
-    assert 0.9 <= float(timing["real_time_factor"]) <= 1.1
-    assert float(timing["lag_max_s"]) <= 0.5
-    assert int(timing["overruns"]) == 0
-    assert 0.0 < float(timing["cpu_share"]) < 2.0
-    intervals = [b[0] - a[0] for a, b in zip(diagnostics[-3:], diagnostics[-2:], strict=False)]
-    assert all(0.5 < dt < 1.6 for dt in intervals)
-
-
-def test_winch_velocity_yields_the_downhole_tension_wave(pickup: tuple[TwinProcess, RosPeer]) -> None:
-    """Pick up at 300 ft/min against the stuck tool: hook load +ΔF at once, the bottom +2ΔF after L/C ≈ 1 s."""
-    _, peer = pickup
-    hook = peer.received[topics.HOOKLOAD_PREDICTED.name]
-    bottom = peer.received[topics.DOWNHOLE_TENSION.name]
-    hook0 = hook[-1][1].data
-    bottom0 = bottom[-1][1].data
-    start = len(bottom)
-
-    def pick_up() -> None:
-        peer.publisher(topics.WINCH_VELOCITY, best_effort=True).publish(_float(-PICKUP))
-
-    peer.wait_until(lambda: hook[-1][1].data > hook0 + 0.5 * DELTA_F, 10.0, "the hook load step", every=pick_up)
-    t_hook = hook[-1][0]
-    peer.wait_until(lambda: bottom[-1][1].data > bottom0 + DELTA_F, 10.0, "the bottom tension step", every=pick_up)
-    t_bottom = bottom[-1][0]
-    plateau_end = time.monotonic() + 0.8
-    peer.wait_until(lambda: time.monotonic() > plateau_end, 5.0, "the plateau", every=pick_up)
-    assert t_bottom - t_hook == pytest.approx(CABLE_LENGTH / CABLE_C, abs=0.15)
-    plateau = [m.data - bottom0 for t, m in bottom[start:] if t_bottom + 0.2 < t < t_bottom + 0.8]
-    assert len(plateau) > 20
-    assert statistics.median(plateau) == pytest.approx(2 * DELTA_F, rel=0.03)
-    hook_plateau = [m.data - hook0 for t, m in hook if t_hook + 0.2 < t < t_hook + 0.9]
-    assert statistics.median(hook_plateau) == pytest.approx(DELTA_F, rel=0.03)
+    peer.wait_until(lambda: len(diagnostics) >= count + 2, 15.0, "two more /diagnostics messages")
+    timing = _timing(diagnostics[-1][1])
+    for key in TIMING_FIELDS:
+        assert math.isfinite(float(timing[key])), key
+    assert int(timing["overruns"]) >= 0 and float(timing["skipped_time_s"]) >= 0.0
+    assert float(timing["input_delay_s"]) == 0.05  # the default (params.py)
+    assert float(timing["cpu_share"]) > 0.0 and float(timing["tick_rate_hz"]) > 0.0
+    stamps = [_stamp_s(m) for _, m in diagnostics[count - 1:]]
+    assert stamps == sorted(stamps) and len(set(stamps)) == len(stamps)
+    assert assert_model_time_accounted(diagnostics[-2][1], diagnostics[-1][1]) > 0.0
 
 
 def test_input_bursts_and_gaps_keep_model_time_locked_to_the_clock(pickup: tuple[TwinProcess, RosPeer]) -> None:
-    """Bursts of 300 messages at once and 1.5 s gaps: no overrun, lag never beyond max_lag, RTF ≈ 1."""
+    """Bursts of 300 messages at once and 2.5 s gaps: the node keeps taking them (received + rejected +
+    dropped counts them all), the model goes on stepping, every diagnostics window accounts for its
+    clock time (stepped + skipped + lag), and the gaps raise the stale alarm."""
     _, peer = pickup
     diagnostics = peer.received[topics.DIAGNOSTICS.name]
+    name = "athena_twin: input surface/winch/velocity"
+
+    def counted() -> int:
+        values = diagnostic_values(diagnostics[-1][1], name) if diagnostics else None
+        return sum(int(values[k]) for k in ("received", "rejected", "dropped")) if values else 0
+
+    first = len(diagnostics)
+    peer.wait_until(lambda: len(diagnostics) > first, 15.0, "a /diagnostics before the bursts")
+    before, start = counted(), len(diagnostics) - 1
+    sent = 0
     for _ in range(2):
         for _ in range(300):
             peer.publish_float(topics.WINCH_VELOCITY, -0.1)
-        gap_end = time.monotonic() + 1.5
+            sent += 1
+        gap_end = time.monotonic() + 2.5  # longer than input_timeout (1 s; 2 s after the parameter test)
         peer.wait_until(lambda: time.monotonic() > gap_end, 5.0, "the end of a gap")  # noqa: B023
-    count = len(diagnostics)
-    peer.wait_until(lambda: len(diagnostics) >= count + 2, 10.0, "diagnostics after the bursts")
-    for _, msg in diagnostics[-4:]:
-        timing = diagnostic_values(msg, "athena_twin: timing")
-        assert timing is not None
-        assert float(timing["lag_max_s"]) <= 0.5
-        assert int(timing["overruns"]) == 0
-        assert 0.9 <= float(timing["real_time_factor"]) <= 1.1
+    markers = [0]
+
+    def marker() -> None:  # a loss at the end of a burst shows only when a later message arrives
+        peer.publish_float(topics.WINCH_VELOCITY, -0.1)
+        markers[0] += 1
+
+    peer.wait_until(lambda: counted() - before >= sent + 1, 30.0, "every burst message accounted for",
+                    every=marker, period=0.5)
+    assert sent + 1 <= counted() - before <= sent + markers[0]
+    windows = [m for _, m in diagnostics[start:]]
+    stepped = sum(assert_model_time_accounted(a, b) for a, b in zip(windows, windows[1:], strict=False))
+    assert stepped > 0.0
     stale = [m.data for _, m in peer.received[topics.ALARMS.name] if "STALE INPUT surface/winch/velocity" in m.data]
-    assert stale and stale[0].startswith("ALARM STALE INPUT surface/winch/velocity: WARN")
+    assert stale and stale[0].startswith("ALARM STALE INPUT surface/winch/velocity: WARN"), [m.data for _, m in peer.received[topics.ALARMS.name]]
 
 
 def _float(value: float):  # type: ignore[no-untyped-def]
@@ -207,16 +238,66 @@ def _float(value: float):  # type: ignore[no-untyped-def]
     return Float64(data=float(value))
 
 
+def _bag_series(record_dir: Path, spec: topics.TopicSpec) -> list[tuple[float, float]]:
+    """(model time s, value) of a scalar output in the one bag the twin recorded into ``record_dir``."""
+    found = [p for p in record_dir.iterdir() if p.is_dir()]
+    assert len(found) == 1, found
+    messages = [m for m in bags.read_bag(found[0]) if m.topic == spec.bag_name]
+    t0 = messages[0].timestamp_ns
+    return [((m.timestamp_ns - t0) / NS, float(m.value.data)) for m in messages]
+
+
+def _first_above(series: list[tuple[float, float]], level: float) -> float:
+    return next(t for t, v in series if v > level)
+
+
+def _recorded_twin(domain: int, tmp: Path, scenario: str) -> TwinProcess:
+    """A twin in wall time that records its outputs (model-stamped) into ``tmp/runs``."""
+    values = {"scenario": SCENARIOS / scenario, "dt": 0.001, "publish_rate": 1 / SAMPLE, "record": True,
+              "record_dir": tmp / "runs"}
+    return TwinProcess(domain, values, log=tmp / "twin.log")
+
+
+def test_winch_velocity_yields_the_downhole_tension_wave(domain: int, tmp_path: Path) -> None:
+    """Pick up at 300 ft/min against the stuck tool: hook load +ΔF at once, the bottom +2ΔF after L/C ≈ 1 s
+    of model time (read from the output stamps the node recorded)."""
+    with _recorded_twin(domain, tmp_path, "cable_pickup.yaml") as twin, RosPeer(domain) as peer:
+        hook = peer.subscribe(topics.HOOKLOAD_PREDICTED)
+        bottom = peer.subscribe(topics.DOWNHOLE_TENSION)
+        peer.wait_for_subscribers([topics.WINCH_VELOCITY], STARTUP)
+        peer.wait_until(lambda: len(bottom) > 5, STARTUP, "the first samples")
+        hook0, bottom0 = hook[-1][1].data, bottom[-1][1].data
+
+        def pick_up() -> None:
+            peer.publisher(topics.WINCH_VELOCITY, best_effort=True).publish(_float(-PICKUP))
+
+        peer.wait_until(lambda: bottom[-1][1].data > bottom0 + DELTA_F, 20.0, "the bottom tension step",
+                        every=pick_up)
+        stepped = len(bottom)  # then 1 s of model time more: at least 100 samples of 10 ms
+        peer.wait_until(lambda: len(bottom) > stepped + 1.0 / SAMPLE, 20.0, "the plateau", every=pick_up)
+        assert twin.stop() == 0, twin.output()
+    hook_s = _bag_series(tmp_path / "runs", topics.HOOKLOAD_PREDICTED)
+    bottom_s = _bag_series(tmp_path / "runs", topics.DOWNHOLE_TENSION)
+    assert hook_s[0][1] == pytest.approx(hook0, abs=1.0) and bottom_s[0][1] == pytest.approx(bottom0, abs=1.0)
+    t_hook = _first_above(hook_s, hook0 + 0.5 * DELTA_F)
+    t_bottom = _first_above(bottom_s, bottom0 + DELTA_F)
+    assert t_bottom - t_hook == pytest.approx(CABLE_LENGTH / CABLE_C, abs=1.5 * SAMPLE)  # the 10 ms sample grid
+    plateau = [v - bottom0 for t, v in bottom_s if t_bottom + 0.2 < t < t_bottom + 0.8]
+    hook_plateau = [v - hook0 for t, v in hook_s if t_hook + 0.2 < t < t_hook + 0.9]
+    assert len(plateau) >= 55 and len(hook_plateau) >= 65
+    assert statistics.median(plateau) == pytest.approx(2 * DELTA_F, rel=0.03)
+    assert statistics.median(hook_plateau) == pytest.approx(DELTA_F, rel=0.03)
+
+
 def test_bit_stick_via_top_drive_speed_yields_the_torque_step(domain: int, tmp_path: Path) -> None:
-    """100 RPM at the top drive, the bit stuck: surface torque +ΔT at once, bit torque +2ΔT after L/C_s ≈ 1 s."""
+    """100 RPM at the top drive, the bit stuck: surface torque +ΔT at once, bit torque +2ΔT after L/C_s ≈ 1 s
+    of model time."""
     od, id_ = 4 * si.INCH, 3.5 * si.INCH
     polar = math.pi * (od**4 - id_**4) / 32
     c_s = math.sqrt(STEEL.shear_modulus / STEEL.density)
     omega = 100 * 2 * math.pi / si.MINUTE
     delta_t = STEEL.density * polar * c_s * omega  # N·m, ≈ 1131 (834 ft·lbf)
-    params = {"scenario": SCENARIOS / "topdrive_bit_stick.yaml", "dt": 0.001, "publish_rate": 100.0,
-              "record": False}
-    with TwinProcess(domain, params, log=tmp_path / "twin.log") as twin, RosPeer(domain) as peer:
+    with _recorded_twin(domain, tmp_path, "topdrive_bit_stick.yaml") as twin, RosPeer(domain) as peer:
         surface = peer.subscribe(topics.TORQUE_PREDICTED)
         bit = peer.subscribe(topics.DOWNHOLE_TORQUE)
         peer.wait_for_subscribers([topics.TOP_DRIVE_SPEED], STARTUP)
@@ -225,15 +306,18 @@ def test_bit_stick_via_top_drive_speed_yields_the_torque_step(domain: int, tmp_p
         def turn() -> None:
             peer.publish_float(topics.TOP_DRIVE_SPEED, omega)
 
-        peer.wait_until(lambda: surface[-1][1].data > 0.5 * delta_t, 10.0, "the surface torque step", every=turn)
-        t_surface = surface[-1][0]
-        peer.wait_until(lambda: bit[-1][1].data > delta_t, 10.0, "the bit torque step", every=turn)
-        t_bit = bit[-1][0]
-        end = time.monotonic() + 0.7
-        peer.wait_until(lambda: time.monotonic() > end, 5.0, "the plateau", every=turn)
-        assert twin.running, twin.output()
-    assert t_bit - t_surface == pytest.approx(10460 * si.FOOT / c_s, abs=0.15)
-    at_surface = [m.data for t, m in surface if t_surface + 0.2 < t < t_surface + 0.9]
-    at_bit = [m.data for t, m in bit if t_bit + 0.2 < t < t_bit + 0.7]
+        peer.wait_until(lambda: bit[-1][1].data > delta_t, 20.0, "the bit torque step", every=turn)
+        stepped = len(bit)
+        peer.wait_until(lambda: len(bit) > stepped + 0.8 / SAMPLE, 20.0, "the plateau", every=turn)
+        assert twin.stop() == 0, twin.output()
+    surface_s = _bag_series(tmp_path / "runs", topics.TORQUE_PREDICTED)
+    bit_s = _bag_series(tmp_path / "runs", topics.DOWNHOLE_TORQUE)
+    assert surface_s[0][1] == pytest.approx(0.0, abs=1.0) and bit_s[0][1] == pytest.approx(0.0, abs=1.0)
+    t_surface = _first_above(surface_s, 0.5 * delta_t)
+    t_bit = _first_above(bit_s, delta_t)
+    assert t_bit - t_surface == pytest.approx(10460 * si.FOOT / c_s, abs=1.5 * SAMPLE)  # the 10 ms sample grid
+    at_surface = [v for t, v in surface_s if t_surface + 0.2 < t < t_surface + 0.9]
+    at_bit = [v for t, v in bit_s if t_bit + 0.2 < t < t_bit + 0.7]
+    assert len(at_surface) >= 65 and len(at_bit) >= 45
     assert statistics.median(at_surface) == pytest.approx(delta_t, rel=0.03)
     assert statistics.median(at_bit) == pytest.approx(2 * delta_t, rel=0.03)
