@@ -22,8 +22,12 @@
   ``broomstick.png`` (hook load against bit depth, depth downwards), unless
   ``--no-plots``.
 
-Values are in SI or oilfield units (:mod:`athena_ros.units`); NaN (above a
-lockup) is written ``nan`` in CSV and ``null`` in JSON.  The CSVs and the
+Values are in SI or oilfield units (:mod:`athena_ros.units`).  Where the
+string locks up there is no steady answer above the lockup point: those cells
+are left empty in the CSVs (never ``nan``), ``steady.csv`` carries an
+``OP.locked`` column (1 above the lockup, 0 below) and ``broomstick.csv`` a
+``locked`` column (1 where the hook load has no solution), and the JSON
+gives ``null`` with the lockup depth beside it.  So no file ever holds a NaN.  The CSVs and the
 summary's keys use scenario.md's suffixes (``lbf``, ``ftps``); the summary
 also gives the hook load, tensions, torques and speed in the display units
 where they differ (``hookload_klbf``, ``axial_speed_ftpmin``; ``hookload_kN``,
@@ -139,7 +143,8 @@ def _suffix(quantity: Quantity, units: UnitSystem) -> str:
 
 
 def _cell(value: float) -> str:
-    return f"{value:.9g}"
+    """A number as written in the CSVs; empty where there is no answer (above a lockup)."""
+    return f"{value:.9g}" if math.isfinite(value) else ""
 
 
 def steady_columns(result_set: SteadyResultSet, units: UnitSystem) -> list[tuple[str, NDArray[Any]]]:
@@ -156,6 +161,7 @@ def steady_columns(result_set: SteadyResultSet, units: UnitSystem) -> list[tuple
             (f"{op}.torque_{torque}", from_si(result.torque, Quantity.TORQUE, units)),
             (f"{op}.normal_force_{force}", from_si(result.normal_force, Quantity.FORCE, units)),
             (f"{op}.buckling", result.buckling),
+            (f"{op}.locked", (~np.isfinite(result.tension)).astype(np.int64)),
         ]
     return columns
 
@@ -179,7 +185,8 @@ def _write_steady_csv(result_set: SteadyResultSet, path: Path, units: UnitSystem
 
 def _write_broomstick_csv(broom: BroomstickResult, path: Path, units: UnitSystem) -> None:
     force, length, torque = (_suffix(q, units) for q in (Quantity.FORCE, Quantity.LENGTH, Quantity.TORQUE))
-    header = ["operation", "friction", f"bit_depth_{length}", f"hookload_{force}", f"surface_torque_{torque}"]
+    header = ["operation", "friction", f"bit_depth_{length}", f"hookload_{force}", f"surface_torque_{torque}",
+              "locked"]
     depth = from_si(broom.bit_depth, Quantity.LENGTH, units)
     rows = []
     for o, operation in enumerate(broom.operations):
@@ -187,7 +194,9 @@ def _write_broomstick_csv(broom: BroomstickResult, path: Path, units: UnitSystem
             hook = from_si(broom.hookload[o, f], Quantity.FORCE, units)
             surface = from_si(broom.surface_torque[o, f], Quantity.TORQUE, units)
             for d in range(depth.size):
-                rows.append([operation.value, f"{mu:g}", _cell(depth[d]), _cell(hook[d]), _cell(surface[d])])
+                locked = int(not math.isfinite(hook[d]))
+                rows.append([operation.value, f"{mu:g}", _cell(depth[d]), _cell(hook[d]), _cell(surface[d]),
+                             str(locked)])
     _write_csv(path, header, rows)
 
 

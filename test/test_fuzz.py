@@ -424,20 +424,21 @@ def simulate_output_problem(out: Path) -> str | None:
 
 
 def steady_output_problem(out: Path) -> str | None:
-    """NaN only in the columns of an operation that reports a lockup (steady_output.py's contract)."""
-    summary = json.loads((out / "steady_summary.json").read_text())
-    locked = {op for op, values in summary["operations"].items() if any(
-        key.startswith("lockup_md") and value is not None for key, value in values.items())}  # fmt: skip
-    for name, cell in numbers_of(out / "steady.csv"):
-        if not math.isfinite(float(cell)) and name.split(".")[0] not in locked:
-            return f"steady.csv: {name} = {cell} without a reported lockup"
-    with (out / "broomstick.csv").open(newline="") as handle:
-        for row in csv.DictReader(handle):
-            cells = [value for key, value in row.items() if key not in ("operation", "friction")]
-            if any(not math.isfinite(float(cell)) for cell in cells):
-                warning = f"broomstick {row['operation']} at friction {row['friction']}: locks up"
-                if not any(text.startswith(warning) for text in summary["warnings"]):
-                    return f"broomstick.csv: NaN for {row['operation']} μ={row['friction']} without a lockup warning"
+    """steady_output.py's contract: no NaN or inf anywhere; a cell is empty only where its row is locked up."""
+    summary = strict_json(out / "steady_summary.json")
+    for name in ("steady.csv", "broomstick.csv"):
+        with (out / name).open(newline="") as handle:
+            for row in csv.DictReader(handle):
+                for key, cell in row.items():
+                    if key in ("operation", "friction") or key.endswith("locked"):
+                        continue
+                    if cell == "":
+                        lock_key = f"{key.split('.')[0]}.locked" if name == "steady.csv" else "locked"
+                        if row.get(lock_key) != "1":
+                            return f"{name}: {key} empty in a row not marked {lock_key}"
+                    elif not math.isfinite(float(cell)):
+                        return f"{name}: {key} = {cell}"
+    del summary
     return None
 
 

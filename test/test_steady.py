@@ -455,7 +455,8 @@ def test_steady_files_round_trip_in_oilfield_units(tmp_path: Path) -> None:
     trip_in = next(r for r in result_set.results if r.operation is Operation.TRIP_IN)
     assert [int(r[buckling]) for r in rows] == trip_in.buckling.tolist()
     header, rows = _read_csv(tmp_path / "broomstick.csv")
-    assert header == ["operation", "friction", "bit_depth_ft", "hookload_lbf", "surface_torque_ftlbf"]
+    assert header == ["operation", "friction", "bit_depth_ft", "hookload_lbf", "surface_torque_ftlbf", "locked"]
+    assert {r[5] for r in rows} == {"0"}
     assert len(rows) == 3 * 2 * result_set.broomstick.bit_depth.size
     picked = [float(r[3]) / lbf for r in rows if r[0] == "trip_out" and r[1] == "0.3"]
     np.testing.assert_allclose(picked, result_set.broomstick.curve(Operation.TRIP_OUT, 0.3), rtol=1e-8)
@@ -495,6 +496,28 @@ def test_cli_writes_the_steady_files(tmp_path: Path, capsys: pytest.CaptureFixtu
     off_bottom = summary["operations"]["rotate_off_bottom"]
     assert on_bottom["surface_torque_ftlbf"] > off_bottom["surface_torque_ftlbf"] + 1500.0 - 1e-6
     assert "trip_out: hook load" in capsys.readouterr().out
+
+
+def test_cli_lockup_writes_no_nan(tmp_path: Path) -> None:
+    """Helical lockup (the Riccati case above): pushing pipe into a long horizontal section at μ = 0.5 has no
+    steady answer above the lockup point.  `athena steady` writes empty cells marked ``locked`` there, finite
+    numbers below, and no NaN in any file."""
+    path = tmp_path / "lock.yaml"
+    path.write_text(_YAML.replace("friction: {dynamic: 0.25}", "friction: {dynamic: 0.9}"))
+    out = tmp_path / "out"
+    assert main([str(path), "--out", str(out), "--no-plots", "--friction", "0.9"]) == 0
+    text = "".join((out / name).read_text() for name in ("steady.csv", "broomstick.csv", "steady_summary.json"))
+    assert "nan" not in text.lower() and "inf" not in text.lower()
+    with (out / "steady.csv").open(newline="") as handle:
+        rows = list(csv.DictReader(handle))
+    locked = [row["trip_in.locked"] == "1" for row in rows]
+    assert any(locked) and not all(locked)
+    for row, lock in zip(rows, locked, strict=True):
+        assert (row["trip_in.tension_N"] == "") == lock
+    with (out / "broomstick.csv").open(newline="") as handle:
+        broom = [row for row in csv.DictReader(handle) if row["operation"] == "trip_in"]
+    assert any(row["locked"] == "1" and row["hookload_N"] == "" for row in broom)
+    assert all(row["hookload_N"] != "" for row in broom if row["locked"] == "0")
 
 
 def test_cli_bad_input_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
