@@ -94,6 +94,9 @@ DIAGNOSTICS_PERIOD = 1.0
 CLOCK_WAIT = 3.0
 #: Samples and alarm lines the core keeps between ticks at most (a tick takes them all).
 MAX_PENDING = 4096
+#: History depth of the input subscriptions (QosKind.SENSOR) and of the /clock subscription.
+INPUT_DEPTH = 100
+CLOCK_DEPTH = 10
 #: Steps timed at start-up to see whether dt can run in real time.
 STARTUP_STEPS = 20
 
@@ -104,7 +107,9 @@ _PARAM_TYPES = {str: ParameterType.PARAMETER_STRING, float: ParameterType.PARAME
 def qos_profile(kind: QosKind) -> QoSProfile:
     """The rclpy QoS of a topic kind (ros.md "QoS")."""
     if kind is QosKind.SENSOR:
-        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.BEST_EFFORT,
+        # depth 100: two seconds of a 50 Hz input wait for a node that stalls (GC, a loaded machine) before
+        # the oldest are overwritten (and counted as lost)
+        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=INPUT_DEPTH, reliability=ReliabilityPolicy.BEST_EFFORT,
                           durability=DurabilityPolicy.VOLATILE)
     if kind is QosKind.LATCHED:
         return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
@@ -186,7 +191,14 @@ class TwinNode(Node):
         self._clock_wall: float | None = None  # monotonic time of the last /clock
         self._started_wall = time.monotonic()
         if self.sim_time:
-            self.create_subscription(ClockMsg, "/clock", self._on_clock, qos_profile(QosKind.SENSOR))
+            # depth 10, not the inputs' 100: the executor takes one message per subscription per cycle, so on
+            # a loaded machine a queue of /clock (100 Hz from athena play) lags behind the player by up to its
+            # length (with 100: a second, stamps of JointStates then looked a second ahead of the clock);
+            # 10 keeps it within 0.1 s and in step with Float64 inputs of the same rate (stamped on arrival)
+            self.create_subscription(ClockMsg, "/clock", self._on_clock,
+                                     QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=CLOCK_DEPTH,
+                                                reliability=ReliabilityPolicy.BEST_EFFORT,
+                                                durability=DurabilityPolicy.VOLATILE))
         self._last_sequence: dict[str, int] = {}
         #: Each input subscription's QoS (after qos_overrides) and what its event callbacks reported.
         self._input_qos: dict[str, QoSProfile] = {}
@@ -194,7 +206,7 @@ class TwinNode(Node):
         self._joints = _JointStateStats()
         for kind in InputKind:
             self._subscribe_input(kind.topic, Float64, self._input_callback(kind))
-        self._subscribe_input(topics.JOINT_STATES, JointState, self._on_joint_state)
+        self._joint_sub = self._subscribe_input(topics.JOINT_STATES, JointState, self._on_joint_state)
 
         self.bag: BagWriter | None = None
         self.bag_path: Path | None = None
@@ -268,7 +280,7 @@ class TwinNode(Node):
         return out
 
     # -- input subscriptions and their QoS
-    def _subscribe_input(self, spec: TopicSpec, msg_class: type, callback: Any) -> None:
+    def _subscribe_input(self, spec: TopicSpec, msg_class: type, callback: Any) -> Any:
         """A best-effort subscription (``qos_overrides`` may change its reliability, history, depth) with
         event callbacks that note publishers it cannot match."""
         qos = qos_profile(spec.qos)
@@ -277,9 +289,25 @@ class TwinNode(Node):
             incompatible_qos=lambda info: self._on_incompatible_qos(name, info),
             incompatible_type=lambda info: self._on_incompatible_type(name, info),
         )
-        self.create_subscription(msg_class, name, callback, qos, raw=True, event_callbacks=events,
-                                 qos_overriding_options=QoSOverridingOptions.with_default_policies())
+        subscription = self.create_subscription(msg_class, name, callback, qos, raw=True, event_callbacks=events,
+                                                qos_overriding_options=QoSOverridingOptions.with_default_policies())
         self._input_qos[name] = qos  # rclpy applied the overrides to this profile in place
+        return subscription
+
+    def _take_joint_states(self) -> None:
+        """Every JointState waiting in the subscription's queue, now (before the tick steps the model).
+
+        The executor takes one message per subscription per cycle, between the ticks; on a loaded machine
+        queued JointStates then waited while the tick stepped the model past their stamps (they were
+        late).  Taken here, a JointState delivered before the tick takes effect at its stamp, whatever
+        the load, as long as it arrives within ``input_delay`` of its stamp."""
+        sub = self._joint_sub
+        for _ in range(INPUT_DEPTH):
+            with sub.handle:
+                taken = sub.handle.take_message(sub.msg_type, sub.raw)
+            if taken is None:
+                return
+            self._on_joint_state(*taken)
 
     def _on_incompatible_qos(self, topic: str, info: Any) -> None:
         event = self._qos_events.setdefault(topic, {})
@@ -466,6 +494,7 @@ class TwinNode(Node):
                 self.get_logger().warning(
                     f"the clock went backwards by {(self._last_clock - now) / NS:.3f} s; holding the model until "
                     "it catches up", throttle_duration_sec=5.0)
+            self._take_joint_states()
             # a clock behind the model holds it (advance_to takes no step then)
             self.core.advance_to(self.target_ns(now), deadline=time.perf_counter() + TICK_BUDGET)
         self._last_clock = now

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 class QosKind(enum.Enum):
     """The three QoS profiles of ros.md "QoS".
 
-    * ``SENSOR``: a best-effort subscription, depth 10; it matches both
+    * ``SENSOR``: a best-effort subscription, depth 100; it matches both
       sensor-data (best effort) and reliable publishers (every input: motion,
       measurements, joint states).
     * ``RELIABLE``: reliable, volatile, keep last 10 (outputs).
