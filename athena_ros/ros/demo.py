@@ -36,6 +36,8 @@ REPO = Path(__file__).resolve().parents[2]
 DEMO_SCENARIO = Path("config/bags/demo_wireline_jarring.yaml")
 DEMO_BAG = Path("config/bags/demo_surface_motion")
 PARAMS = Path("config/twin.yaml")
+#: The node's Foxglove WebSocket server during the demo (Foxglove's usual port; layout config/foxglove/athena.json).
+FOXGLOVE_PORT = 8765
 #: Seconds to wait for the node to come up (engine build, DDS discovery).
 STARTUP_TIMEOUT = 90.0
 #: Units of the status line and the plot (forces in kN, athena_ros.units.DISPLAY_UNITS; torque in N·m, SI).
@@ -257,7 +259,8 @@ def run_demo(out: Path, scenario: Path, bag: Path, rate: float, domain_id: int,
     with log_path.open("wb") as log:
         node = subprocess.Popen(
             [python, "-m", "athena_ros.ros.node", "--ros-args", "--params-file", str(find_config(PARAMS)),
-             "-p", f"scenario:={scenario}", "-p", f"record_dir:={out}", "-p", "record:=true"],
+             "-p", f"scenario:={scenario}", "-p", f"record_dir:={out}", "-p", "record:=true",
+             "-p", f"foxglove_port:={FOXGLOVE_PORT}"],  # live view: Foxglove, ws://127.0.0.1:8765
             env=env, stdout=log, stderr=subprocess.STDOUT,
         )
         monitor = Monitor(domain_id)
