@@ -114,6 +114,7 @@ from athena_ros.model.elements import (
 )
 from athena_ros.model.mesh import Mesh, build_mesh
 from athena_ros.model.schemes import weights
+from athena_ros.model.stickslip import slipping_pieces
 from athena_ros.model.timeline import profile_value
 from athena_ros.model.tridiag import solve_tridiagonal, stiffness_bands, tridiagonal_product
 from athena_ros.model.well import WellPath, node_geometry
@@ -650,41 +651,11 @@ class Engine:
             joined[self.jar.element] = False
         if self.accelerator_model is not None and accel_mode == 1:
             joined[self.accelerator_model.element] = False
-        start = candidates.copy()
-        start[1:] &= ~joined
-        # Rigid-length pieces: Σ_e L_e·sqrt(μ_s·n_e·c_e/δ) over each run's elements from its top, cut at
-        # every whole unit (n_e: the mean normal force per length of the element's two nodes).
-        per_length = np.divide(normal, self.mesh.node_length, out=np.zeros_like(normal),
-                               where=self.mesh.node_length > 0)
-        n_element = 0.5 * (per_length[:-1] + per_length[1:])
-        measure = np.sqrt(self.mu_static * np.maximum(n_element, 0.0) * self.rigid_measure) * joined
-        along = np.concatenate([[0.0], np.cumsum(measure)])  # at each node, from the string's top
-        run = np.cumsum(start)
-        offset = np.zeros(along.size)
-        offset[candidates] = along[np.flatnonzero(start)][run[candidates] - 1]
-        piece = np.floor(along - offset)
-        start[1:] |= candidates[1:] & (piece[1:] != piece[:-1])
-        label = np.cumsum(start) * candidates
-        size = int(label.max()) + 1
-        radius = self.mesh.node_radius
-        force = np.bincount(label, weights=h_ax, minlength=size)
-        torque = np.bincount(label, weights=h_rot, minlength=size)
-        total_normal = np.bincount(label, weights=normal, minlength=size)
-        moment = np.bincount(label, weights=normal * radius, minlength=size)
-        r_mean = np.divide(moment, total_normal, out=np.zeros(size), where=total_normal > 0)
-        r_mean = np.where(r_mean > 0.0, r_mean, np.bincount(label, weights=radius, minlength=size)
-                          / np.maximum(np.bincount(label, minlength=size), 1))
-        tangential = np.divide(torque, r_mean, out=np.zeros(size), where=r_mean > 0)
-        load = np.hypot(force, tangential)
-        slips = load > self.mu_static * total_normal
-        slips[0] = False
-        # Node i of a sliding run: −(F, T·r_i/r̄²), normalised.
-        axial = -force[label]
-        tan = -np.divide(tangential[label] * radius, r_mean[label], out=np.zeros_like(radius), where=r_mean[label] > 0)
-        norm = np.hypot(axial, tan)
-        safe = np.where(norm > 0.0, norm, 1.0)
-        slide = np.stack([axial / safe, tan / safe], axis=1)
-        return slips[label], slide
+        return slipping_pieces(
+            candidates, joined, h_ax, h_rot, normal,
+            node_length=self.mesh.node_length, radius=self.mesh.node_radius, rigid=self.rigid_measure,
+            mu_static=self.mu_static,
+        )
 
     # ------------------------------------------------------------------ the step
 
