@@ -342,6 +342,20 @@ class Engine:
     def time(self) -> float:
         return self.state.time
 
+    def pop_events(self) -> list[Event]:
+        """The events (:class:`Event`) recorded since the last call, oldest first, and forget them.
+
+        ``events`` keeps every event until drained: an offline run reads the
+        whole list at its end, a long-lived caller (the live twin) drains it
+        now and then so that it does not grow without bound.
+        """
+        drained, self.events = self.events, []
+        return drained
+
+    @property
+    def node_md(self) -> FloatArray:
+        return self.mesh.node_md
+
     def _jar_model(self) -> JarModel | None:
         e = self.mesh.jar_element
         if e is None:
