@@ -164,6 +164,8 @@ def test_killed_node_leaves_the_recording_readable_up_to_the_last_flush(tmp_path
         with TwinProcess(domain, params, log=tmp_path / "twin.log") as twin, RosPeer(domain) as peer:
             diagnostics = peer.subscribe(topics.DIAGNOSTICS)
             peer.wait_until(lambda: len(diagnostics) >= 3, STARTUP, "three diagnostics")
+            header = diagnostics[-1][1].header.stamp
+            seen = header.sec + header.nanosec / bags.NS  # the node's clock when it wrote its last diagnostics seen
             killed_at = time.time()
             assert twin.stop(signal.SIGKILL) == -signal.SIGKILL
     bag = _only_bag(tmp_path)
@@ -172,6 +174,8 @@ def test_killed_node_leaves_the_recording_readable_up_to_the_last_flush(tmp_path
     with Reader(bag) as reader:  # so rosbags reads it as is, as mcap's reader does
         assert sum(1 for _ in reader.messages()) == len(scan.messages)
     last = max(m.timestamp_ns for m in scan.messages) / bags.NS
-    # lost: what waited for its commit, at most flush_interval (1 s) + reorder_window (1 s) (bag.py, BagWriter)
-    assert killed_at - 3.0 < last <= killed_at
+    # lost: what waited for its commit, at most flush_interval (1 s) + reorder_window (1 s) of the node's own
+    # clock before its last write (bag.py, BagWriter), measured from what the node wrote, not from the test's
+    # wall clock (a loaded machine may starve the node for seconds before the kill, losing nothing)
+    assert seen - 2.5 < last <= killed_at
     assert sum(m.topic == "/diagnostics" for m in scan.messages) >= 1

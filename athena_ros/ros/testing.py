@@ -138,10 +138,11 @@ class RosPeer:
     @staticmethod
     def _msg_class(spec: TopicSpec) -> type:
         from diagnostic_msgs.msg import DiagnosticArray
+        from sensor_msgs.msg import JointState
         from std_msgs.msg import Float64, Float64MultiArray, String
 
         return {topics.FLOAT64: Float64, topics.STRING: String, topics.FLOAT64_ARRAY: Float64MultiArray,
-                topics.DIAGNOSTIC_ARRAY: DiagnosticArray}[spec.msgtype]
+                topics.DIAGNOSTIC_ARRAY: DiagnosticArray, topics.JOINT_STATE: JointState}[spec.msgtype]
 
     def subscribe(self, spec: TopicSpec) -> list[tuple[float, Any]]:
         """Keep every message of ``spec`` as (monotonic receive time, message)."""
