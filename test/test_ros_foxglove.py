@@ -239,3 +239,18 @@ def test_layout_names_topics_and_fields_the_node_serves() -> None:
         assert needed in paths, needed
     index_plots = [c for c in layout["configById"].values() if c.get("xAxisVal") == "index"]
     assert {p["value"] for c in index_plots for p in c["paths"]} == {"/string/tension.data[:]", "/string/torque.data[:]"}
+
+
+def test_a_port_in_use_stops_the_node_with_one_line(tmp_path: Path) -> None:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as busy, domain_id() as free:
+        busy.bind(("127.0.0.1", 0))
+        busy.listen()
+        port = int(busy.getsockname()[1])
+        node = TwinProcess(int(free), {"scenario": SCENARIO, "record": False, "foxglove_port": port},
+                           log=tmp_path / "twin.log")
+        rc = node.wait(timeout=STARTUP)
+    output = node.output()
+    assert rc == 2, output
+    lines = [line for line in output.splitlines() if line.startswith("athena_twin: error:")]
+    assert len(lines) == 1 and f"foxglove_port {port}: cannot listen on 127.0.0.1:{port}" in lines[0], output
+    assert "Traceback" not in output

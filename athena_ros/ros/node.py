@@ -458,7 +458,9 @@ class TwinNode(Node):
         A full subscription queue (a burst) overwrites the oldest messages; DDS numbers every
         message of a writer, so a jump of the number is that many lost.  The numbers of two
         publishers on one topic interleave, so gaps count only while the topic has one publisher;
-        a number going back is a new publisher (the count restarts, nothing is counted).
+        a number going back is a new publisher (the count restarts, nothing is counted).  The loss
+        is counted on each of ``kinds`` (a lost JointState: on the inputs the message just taken
+        carries) and, for ``surface/joint_states``, on its own status.
         """
         sequence = info.get("publication_sequence_number") if isinstance(info, dict) else None
         if not isinstance(sequence, int):
