@@ -140,6 +140,10 @@ MAX_REFINE_WINDOWS: Final[int] = 1_000
 #: Most ``probes``: 1,000 (each adds seven output channels to every sample).
 MAX_PROBES: Final[int] = 1_000
 
+#: Most ``friction.intervals``: 1,000 (a well has a few: casing strings, open hole; each costs a pass over
+#: the nodes at set-up).
+MAX_FRICTION_INTERVALS: Final[int] = 1_000
+
 #: Most survey stations, read or generated (tortuosity resamples at a spacing ≤ period / 8): 200,000.
 MAX_SURVEY_STATIONS: Final[int] = 200_000
 

@@ -61,6 +61,17 @@ Choices this loader makes where scenario.md leaves room:
 * ``bottom.release_force`` / ``stiffness`` may be present whatever the
   condition (scenario.md's example lists them with ``free``); they are only
   required for ``stuck_until`` / ``spring``.
+* ``friction.intervals``: cased and open hole with their own factors, by md
+  in the hole (fixed there as the string moves), in order of depth and not
+  overlapping (an interval may start where the one before ends), within
+  [0, well.depth]; ``from`` omitted is the end of the interval before (0 for
+  the first), ``to`` omitted is well.depth.  Each takes ``dynamic``
+  (required), ``static`` or ``static_factor`` (optional), ``name``.  Without
+  its own static factor an interval inherits the default's ratio
+  (``static_factor``, or ``static / dynamic``) times its own μ_d; with no
+  default static either, it has no stick-slip.  Where no interval applies the
+  default ``dynamic``/``static`` do.  A node takes the mean factor over its
+  share of hole (:mod:`athena_ros.model.friction`).
 * ``name`` defaults to the file's stem (``"scenario"`` for text without a file).
 * **Live** (:func:`load_scenario` with ``live=True``, for the ROS node):
   ``solver.duration`` may be omitted and is always ``inf`` (the twin runs
@@ -118,6 +129,7 @@ from athena_ros.model.config import (
     BottomCondition,
     BottomSpec,
     DampingSpec,
+    FrictionInterval,
     FrictionSpec,
     InitialState,
     Material,
@@ -1143,25 +1155,29 @@ def _rpm(value: _Value) -> float:
 _FRICTION = _Bound(limits.MAX_FRICTION, "more than any friction coefficient")
 
 
-def _friction(value: _Value) -> FrictionSpec:
-    friction = value.mapping({"dynamic", "static", "static_factor", "sticking_velocity"})
-    dynamic_value = friction.require("dynamic")
-    dynamic = _within(dynamic_value, dynamic_value.number(), None, high=_FRICTION)
-    if dynamic < 0.0:
-        raise dynamic_value.error(f"{dynamic_value.shown} must not be negative")
-    static_value, factor_value = friction.get("static"), friction.get("static_factor")
-    static = None
+def _coefficient(value: _Value) -> float:
+    """A friction coefficient: a plain number in [0, 1.5]."""
+    mu = _within(value, value.number(), None, high=_FRICTION)
+    if mu < 0.0:
+        raise value.error(f"{value.shown} must not be negative")
+    return mu
+
+
+def _static(mapping: _Mapping, dynamic: float, dynamic_value: _Value) -> tuple[float | None, float | None]:
+    """(μ_s, its factor over μ_d) from ``static`` or ``static_factor`` of ``mapping``; (None, None) without."""
+    static_value, factor_value = mapping.get("static"), mapping.get("static_factor")
     if static_value is not None and factor_value is not None:
         raise factor_value.error('give "static" or "static_factor", not both', at_key=True)
     if static_value is not None:
         static = static_value.number()
         if static < dynamic:
             message = (
-                f"{static_value.shown} is less than friction.dynamic ({dynamic_value.shown}); "
+                f"{static_value.shown} is less than {dynamic_value.path} ({dynamic_value.shown}); "
                 "static friction must be at least the dynamic one"
             )
             raise static_value.error(message)
         _within(static_value, static, None, high=_FRICTION)
+        return static, (static / dynamic if dynamic > 0.0 else (1.0 if static == 0.0 else None))
     if factor_value is not None:
         factor = factor_value.number()
         if factor < 1.0:
@@ -1170,11 +1186,82 @@ def _friction(value: _Value) -> FrictionSpec:
         if static > limits.MAX_FRICTION:
             message = f"{factor_value.shown} makes the static friction {static:g}, {_FRICTION.beyond}: at most 1.5"
             raise factor_value.error(message)
+        return static, factor
+    return None, None
+
+
+def _friction(value: _Value, *, depth: float, depth_line: int) -> FrictionSpec:
+    friction = value.mapping({"dynamic", "static", "static_factor", "sticking_velocity", "intervals"})
+    dynamic_value = friction.require("dynamic")
+    dynamic = _coefficient(dynamic_value)
+    static, factor = _static(friction, dynamic, dynamic_value)
+    intervals_value = friction.get("intervals")
+    intervals: tuple[FrictionInterval, ...] = ()
+    if intervals_value is not None:
+        intervals = _friction_intervals(intervals_value, static=static, factor=factor, depth=depth,
+                                        depth_line=depth_line)
     sticking_value = friction.get("sticking_velocity")
     if sticking_value is None:
-        return FrictionSpec(dynamic=dynamic, static=static)
+        return FrictionSpec(dynamic=dynamic, static=static, intervals=intervals)
     sticking_velocity = _positive(sticking_value, Dimension.VELOCITY, high=_SPEED)
-    return FrictionSpec(dynamic=dynamic, static=static, sticking_velocity=sticking_velocity)
+    return FrictionSpec(dynamic=dynamic, static=static, sticking_velocity=sticking_velocity, intervals=intervals)
+
+
+def _friction_intervals(
+    value: _Value, *, static: float | None, factor: float | None, depth: float, depth_line: int
+) -> tuple[FrictionInterval, ...]:
+    """``friction.intervals``: by md in the hole, ascending, not overlapping, within [0, well.depth].
+
+    ``from`` omitted: the end of the interval before (0 for the first); ``to`` omitted: well.depth.
+    Without ``static``/``static_factor`` an interval takes the default's factor (``static_factor``, or
+    ``static / dynamic``) times its own μ_d, or no stick-slip where the default has none.
+    """
+    items = value.sequence()
+    if len(items) > limits.MAX_FRICTION_INTERVALS:
+        message = f"{len(items):,} friction intervals, more than {limits.MAX_FRICTION_INTERVALS:,}"
+        raise value.error(message, at_key=True)
+    hole = format_quantity(depth, Dimension.LENGTH)
+    intervals: list[FrictionInterval] = []
+    for item in items:
+        interval = item.mapping({"from", "to", "dynamic", "static", "static_factor", "name"})
+        start_value, end_value = interval.get("from"), interval.get("to")
+        top = intervals[-1].end if intervals else 0.0
+        start = top if start_value is None else _non_negative(start_value, Dimension.LENGTH)
+        if start_value is not None and start < top:
+            raise start_value.error(
+                f"{start_value.shown} overlaps the interval before (it ends at {format_quantity(top, Dimension.LENGTH)}; "
+                "intervals in order of depth)"
+            )
+        if start >= depth:
+            where = start_value if start_value is not None else item
+            shown = start_value.shown if start_value is not None else f"from {format_quantity(start, Dimension.LENGTH)}"
+            raise where.error(f"{shown} is not above well.depth ({hole}, line {depth_line}): the interval is not in the hole")
+        end = depth if end_value is None else end_value.quantity(Dimension.LENGTH)
+        if end_value is not None and end <= start:
+            raise end_value.error(f"{end_value.shown} must be deeper than from ({format_quantity(start, Dimension.LENGTH)})")
+        if end_value is not None and end > depth * (1.0 + 1e-12):
+            raise end_value.error(f"{end_value.shown} is deeper than well.depth ({hole}, line {depth_line})")
+        dynamic_value = interval.require("dynamic")
+        dynamic = _coefficient(dynamic_value)
+        own_static, _ = _static(interval, dynamic, dynamic_value)
+        if own_static is None and static is not None:
+            if factor is None:
+                raise interval.error(
+                    'give "static" or "static_factor": the default\'s static/dynamic ratio is undefined '
+                    "with friction.dynamic 0"
+                )
+            own_static = factor * dynamic
+            if own_static > limits.MAX_FRICTION:
+                raise dynamic_value.error(
+                    f"{dynamic_value.shown} makes the static friction {own_static:g} (the default's factor "
+                    f"{factor:g}), {_FRICTION.beyond}: at most 1.5; give this interval its own \"static\""
+                )
+        name_value = interval.get("name")
+        intervals.append(FrictionInterval(
+            start=start, end=min(end, depth), dynamic=dynamic, static=own_static,
+            name=None if name_value is None else _name(name_value),
+        ))
+    return tuple(intervals)
 
 
 def _damping(value: _Value) -> DampingSpec:
@@ -1548,7 +1635,7 @@ def _parse(text: str, source: _Source, *, default_name: str, path: Path | None, 
         solver=_solver(top.require("solver"), live=live, string=string),
         bottom=BottomSpec() if bottom_value is None else _bottom(bottom_value),
         surface=SurfaceSpec() if surface_value is None else _surface(surface_value, live=live),
-        friction=None if friction_value is None else _friction(friction_value),
+        friction=None if friction_value is None else _friction(friction_value, depth=well.depth, depth_line=depth_line),
         damping=DampingSpec() if damping_value is None else _damping(damping_value),
         initial=InitialState.REST if initial_value is None else initial_value.choice(InitialState),
         probes=tuple(probe for probe, _ in probes),

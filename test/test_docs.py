@@ -84,6 +84,8 @@ def _with(path: str, mapping: dict[str, object]) -> dict[str, object]:
         solver = {**_BASE["solver"]}  # type: ignore[dict-item]
         solver.update(mapping if path == "solver" else {"refine": [mapping]})
         scenario["solver"] = solver
+    elif path == "friction.intervals[]":
+        scenario["friction"] = {"dynamic": 0.2, "intervals": [mapping]}
     else:
         top, _, sub = path.replace("[]", "").partition(".")
         scenario[top] = {sub: mapping} if sub else mapping
@@ -107,6 +109,7 @@ _MAPPINGS: list[tuple[str, dict[str, object]]] = [
     ("surface.motion", {_BOGUS: 1}),
     ("surface.rotation", {_BOGUS: 1}),
     ("friction", {_BOGUS: 1}),
+    ("friction.intervals[]", {_BOGUS: 1}),
     ("damping", {_BOGUS: 1}),
     ("solver", {_BOGUS: 1}),
     ("solver.refine[]", {_BOGUS: 1}),

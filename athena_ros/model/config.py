@@ -13,6 +13,7 @@ oilfield or SI unit strings, into these objects; nothing in
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -172,12 +173,36 @@ class SurfaceSpec:
 
 
 @dataclass(frozen=True, kw_only=True)
+class FrictionInterval:
+    """A stretch of the hole with its own friction: measured depths ``start`` < ``end`` (m, fixed in the
+    hole, not on the string), μ_d ``dynamic`` and μ_s ``static`` (None = no stick-slip there: μ_s = μ_d).
+
+    The loader resolves inheritance: an interval without ``static`` in a file whose ``friction`` gives
+    ``static_factor`` (or ``static``) gets ``static = factor · dynamic`` (factor = static / dynamic of the
+    default).  ``name`` is for messages and outputs only.
+    """
+
+    start: float = 0.0
+    end: float = math.inf
+    dynamic: float
+    static: float | None = None
+    name: str | None = None
+
+
+@dataclass(frozen=True, kw_only=True)
 class FrictionSpec:
-    """Coulomb friction (model.md §3–4): μ_d, μ_s (None = no stick-slip), sticking velocity (m/s)."""
+    """Coulomb friction (model.md §3–4): μ_d, μ_s (None = no stick-slip), sticking velocity (m/s).
+
+    ``dynamic``/``static`` apply where no interval does; ``intervals`` (ascending, not overlapping) give
+    cased and open hole their own factors by measured depth.  Each node takes the mean factor over its
+    share of hole (:func:`athena_ros.model.friction.node_factors`).  Without intervals every node has
+    exactly ``dynamic``/``static`` (the scalar path, bit for bit).
+    """
 
     dynamic: float
     static: float | None = None
     sticking_velocity: float = 0.01 * si.FOOT / si.MINUTE
+    intervals: tuple[FrictionInterval, ...] = ()
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -14,7 +14,7 @@ jar/accelerator loads and applied torques.
 Each step iterates (model.md §3): solve axial and torsional → recompute
 tension, wall contact force and friction → check the discrete modes (jar and
 accelerator modes, a sliding node that would reverse within the step sticks,
-a run of stuck nodes whose summed hold reaction exceeds μ_s·ΣN slips, the top-drive torque
+a run of stuck nodes whose summed hold reaction exceeds Σμ_s,i·N_i slips, the top-drive torque
 limit, a ``stuck_until`` bottom breaking free) → solve again, until the
 displacement change is below the tolerance and no mode changed.  The
 iteration count is reported; hitting the cap flags non-convergence.
@@ -55,6 +55,16 @@ chatter.  Without a static coefficient (``friction.static`` omitted) the
 threshold to slip is μ_d·N: plain Coulomb friction with no stick-slip jump.
 A node touches the wall when N exceeds :attr:`Engine.contact_floor` (a
 numerical zero, 1e-9 of the heaviest node's weight).
+
+**Friction by interval** (``friction.intervals``: cased and open hole by md,
+fixed in the hole).  μ_d and μ_s are per-node arrays, computed once in
+``__init__`` by :func:`~athena_ros.model.friction.node_factors` (each node the
+mean factor over its share of hole): ``Engine.mu_dynamic`` (n+1,) multiplies N
+wherever the scalar did (the step's friction, the equilibrium of the initial
+state); the stuck-run test takes ``Engine.mu_static`` (now the largest μ_s, a
+float) and ``Engine.static_ratio`` (n+1,) = μ_s,i / that, so a run's capacity
+is Σ μ_s,i·N_i.  Without intervals the arrays hold the scalars and the ratio is
+exactly 1.0: the same floating-point results as the scalar code.
 
 Breakaway is tested on stuck runs, not nodes (model.md §4 "Mesh independence").
 A stuck node is held by a hold spring, a numerical device 1e6 times stiffer
@@ -112,6 +122,7 @@ from athena_ros.model.elements import (
     jar_linearisation,
     jar_position,
 )
+from athena_ros.model.friction import node_factors
 from athena_ros.model.mesh import Mesh, build_mesh
 from athena_ros.model.schemes import weights
 from athena_ros.model.stickslip import slipping_pieces
@@ -307,15 +318,21 @@ class Engine:
         self.torsion_damping_bands = stiffness_bands(self.beta * self.k_torsion)
 
         friction = scenario.friction
-        self.mu_dynamic = friction.dynamic if friction else 0.0
-        self.mu_static = (friction.static if friction.static is not None else friction.dynamic) if friction else 0.0
+        #: (n+1,) μ_d and μ_s of each node (friction.intervals by md; the scalars in every node without them).
+        self.mu_dynamic, mu_static = node_factors(mesh, friction)
+        #: The stuck-run test takes μ_s,i = mu_static · static_ratio[i] (stickslip.py): the largest μ_s
+        #: and each node's share of it, exactly 1.0 everywhere with one factor.
+        self.mu_static = float(mu_static.max()) if mu_static.size else 0.0
+        self.static_ratio = mu_static / self.mu_static if self.mu_static > 0.0 else np.ones_like(mu_static)
         self.sticking_velocity = friction.sticking_velocity if friction else 0.0
-        self.friction_on = friction is not None and self.mu_dynamic > 0.0
+        self.friction_on = friction is not None and bool(np.any(self.mu_dynamic > 0.0))
         #: A node touches the wall (and can stick) when its normal force exceeds this numerical zero, N:
         #: round-off of T·Δt̂ on a straight hole or of a weightless piece must not make a contact.
         self.contact_floor = 1e-9 * max(float(np.max(np.abs(mesh.node_buoyed_weight))), 1e-300)
         self.rigid_measure = self._rigid_measure()
-        self.stick_slip = friction is not None and friction.static is not None
+        self.stick_slip = friction is not None and (
+            friction.static is not None or any(i.static is not None for i in friction.intervals)
+        )
 
         self.jar = self._jar_model()
         self.accelerator_model = self._accelerator_model()
@@ -492,7 +509,7 @@ class Engine:
         """Static (or steady-sliding) equilibrium with the surface held at 0 and the bottom free.
 
         Axially ``K·u = W − μ_d·N(T)·d_ax − B·V`` and in rotation
-        ``K_r·θ = −μ_d·N·r·d_tan − B_r·ω + τ_bit`` (``drag`` = (B·V, B_r·ω), the
+        ``K_r·θ = −μ_d·N·r·d_tan − B_r·ω + τ_bit`` (μ_d the per-node array) (``drag`` = (B·V, B_r·ω), the
         viscous forces of the steady motion).  Sliding nodes (``direction`` ≠ 0)
         carry dynamic friction μ_d·N(T) against their direction; N depends on
         T, so the axial solve is a fixed point, iterated until the displacement
@@ -643,12 +660,13 @@ class Engine:
         the string holds together: every element between them, except a jar in
         free travel or an accelerator on its spring.  The run is loaded by the
         sums of its hold reactions, ``F = Σ F_ax,i`` and ``T = Σ T_i``, and
-        holds them by static friction ``μ_s·N_i`` at each node, at its contact
+        holds them by static friction ``μ_s,i·N_i`` at each node, at its contact
         radius r_i.  As one body it slips when
 
-            sqrt(F² + (T/r̄)²) > μ_s·Σ N_i,    r̄ = Σ N_i·r_i / Σ N_i,
+            sqrt(F² + (T/r̄)²) > Σ μ_s,i·N_i,    r̄ = Σ μ_s,i·N_i·r_i / Σ μ_s,i·N_i,
 
-        which is ``F > μ_s·ΣN`` axially, ``T > μ_s·Σ N_i·r_i`` in rotation, and
+        which is ``F > Σμ_s,i·N_i`` axially, ``T > Σ μ_s,i·N_i·r_i`` in rotation (μ_s,i by
+        interval, :mod:`athena_ros.model.friction`; one μ_s: ``μ_s·ΣN``), and
         exact for a run of one radius (a node alone: the test of model.md §4).
         Its nodes then slide against the resultant, node i in the direction
         ``−(F, T·r_i/r̄²)`` (normalised): the sliding of a rigid body (see the
@@ -668,7 +686,7 @@ class Engine:
         return slipping_pieces(
             candidates, joined, h_ax, h_rot, normal,
             node_length=self.mesh.node_length, radius=self.mesh.node_radius, rigid=self.rigid_measure,
-            mu_static=self.mu_static,
+            mu_static=self.mu_static, static_ratio=self.static_ratio,
         )
 
     # ------------------------------------------------------------------ the step

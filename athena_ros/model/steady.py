@@ -64,6 +64,15 @@ half-element), so the whole string's weight is on the hook.  Torque is
 positive when the upper end leads in the + (clockwise from above) direction:
 a top drive turning right against drag reads positive torque.
 
+**Friction by interval.**  μ is a per-node array (``friction.intervals``,
+:func:`~athena_ros.model.friction.node_factors`: each node the mean factor of
+the hole it stands for), the same as the dynamic model's, so the steady state
+stays an exact sliding equilibrium of its equations.  A friction sweep (the
+``friction`` argument, the broomstick's ``frictions``) sets the largest factor
+that applies in the hole and scales the others with it (see
+:func:`solve_steady`); the intervals stay where they are in the hole as the
+broomstick moves the string up.
+
 **Rotation.**  A node turns only if every element between it and the
 surface carries torque (a cable section stops the rotation below it); only
 turning nodes have the ω·r sliding component and friction torque.
@@ -89,6 +98,7 @@ from athena_ros.model.contact import (
     build_contact_model,
     node_normal_force,
 )
+from athena_ros.model.friction import node_factors, reference_factor
 from athena_ros.model.mesh import Mesh, build_mesh
 from athena_ros.model.well import NodeGeometry, WellPath, node_geometry
 
@@ -239,30 +249,32 @@ def _bit_up(
     weight_along: FloatArray,
     axial_share: FloatArray,
     torque_share: FloatArray,
-    friction: float,
+    friction: FloatArray,
     bottom_tension: float,
     bottom_torque: float,
     c: ContactArrays,
 ) -> tuple[FloatArray, FloatArray, float, float, int]:
-    """(element tension, element torque, hook load, surface torque, lockup node or −1): the recursion."""
+    """(element tension, element torque, hook load, surface torque, lockup node or −1): the recursion.
+
+    ``friction`` (n+1,) is each node's μ_d."""
     n_nodes = weight_along.size
     element_tension = np.full(n_nodes - 1, np.nan)
     element_torque = np.full(n_nodes - 1, np.nan)
     t_below = bottom_tension
     m_below = bottom_torque
     for i in range(n_nodes - 1, 0, -1):
-        t, ok = _node_tension(i, t_below + weight_along[i], friction * axial_share[i], c)
+        t, ok = _node_tension(i, t_below + weight_along[i], friction[i] * axial_share[i], c)
         if not ok:
             return element_tension, element_torque, np.nan, np.nan, i
         normal, _ = node_normal_force(i, t, c)
-        m = m_below + friction * torque_share[i] * normal
+        m = m_below + friction[i] * torque_share[i] * normal
         element_tension[i - 1] = t
         element_torque[i - 1] = m
         t_below = t
         m_below = m
     normal, _ = node_normal_force(0, t_below, c)
-    hookload = t_below + weight_along[0] + friction * axial_share[0] * normal
-    surface_torque = m_below + friction * torque_share[0] * normal
+    hookload = t_below + weight_along[0] + friction[0] * axial_share[0] * normal
+    surface_torque = m_below + friction[0] * torque_share[0] * normal
     return element_tension, element_torque, hookload, surface_torque, -1
 
 
@@ -328,7 +340,12 @@ def solve_steady(
 ) -> SteadyResult:
     """Steady tension and torque of ``scenario``'s string in ``operation`` (see the module docstring).
 
-    * ``friction``: μ_d (default ``scenario.friction.dynamic``, 0 without friction).
+    * ``friction``: μ_d, a sweep factor f (default: the scenario's factors as given, 0 without
+      friction).  Without ``friction.intervals`` it is the one μ_d of every node.  With intervals
+      f sets the largest factor that applies in the hole (:func:`~athena_ros.model.friction.reference_factor`,
+      usually the open hole's) and every node's factor keeps its ratio to it:
+      ``μ_i = f·(μ_i / μ_ref)`` (μ_ref = 0: f everywhere).  ``SteadyResult.friction`` is f
+      (μ_ref by default), so f = μ_ref reproduces the scenario.
     * ``weight_on_bit`` (N, ≥ 0; trip in, rotate on bottom, static) and
       ``bottom_tension`` (N, an applied pull at the bottom, e.g. an overpull):
       the bottom effective tension is ``bottom_tension − weight_on_bit``.
@@ -338,8 +355,9 @@ def solve_steady(
     * ``axial_speed``/``rotary_speed``: see :func:`_motion` (m/s, rad/s).
     * ``mesh``: the mesh to solve on (e.g. the dynamic model's), or a prebuilt ``model``.
     """
+    reference = reference_factor(scenario.friction, scenario.well.depth)
     if friction is None:
-        friction = scenario.friction.dynamic if scenario.friction is not None else 0.0
+        friction = reference
     if not (math.isfinite(friction) and friction >= 0.0):
         raise InputError(f"steady friction factor must be a non-negative number; got {friction}")
     if weight_on_bit < 0.0:
@@ -352,6 +370,9 @@ def solve_steady(
         model = steady_model(scenario, mesh=mesh)
     velocity, omega = _motion(operation, axial_speed, rotary_speed)
     mesh = model.mesh
+    scenario_factors, _ = node_factors(mesh, scenario.friction)
+    # f·(μ_i/μ_ref): μ/μ is exactly 1.0, so one factor everywhere gives f in every node, bit for bit.
+    factors = friction * (scenario_factors / reference) if reference > 0.0 else np.full(mesh.n_nodes, friction)
 
     turning = turning_nodes(mesh)
     surface_speed = np.where(turning, omega * mesh.node_radius, 0.0)
@@ -371,7 +392,7 @@ def solve_steady(
         weight_along,
         np.ascontiguousarray(axial_share),
         np.ascontiguousarray(torque_share),
-        float(friction),
+        np.ascontiguousarray(factors, dtype=np.float64),
         float(bottom_tension - weight_on_bit),
         float(bottom_torque),
         model.contact.arrays,
@@ -462,6 +483,12 @@ def broomstick(
     scenario's element length.  Default bit depths: 40 even steps to the
     string length (or the hole depth, if shorter).  Off bottom throughout
     (no weight on bit); speeds are the :func:`solve_steady` defaults.
+
+    Each friction factor f is :func:`solve_steady`'s ``friction``: with
+    ``friction.intervals`` it is the largest factor in the hole (usually the
+    open hole's) and the others scale with it (casing 0.18 and open hole 0.32:
+    the 0.4 curve has 0.225 and 0.4).  The intervals are fixed in the hole: a
+    node at md s of the shortened string takes the factor of md s.
     """
     total = scenario.string_length
     if bit_depths is None:

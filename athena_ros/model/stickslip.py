@@ -12,9 +12,17 @@ the O(n) kernel (numba) the step calls in every iteration with stuck nodes.
   ``rigid[e] = L_e²·c_e/δ``, n_e the mean normal force per length of the
   element's nodes) passes a whole number.
 * A piece is loaded by the sums of its hold reactions ``F = Σ F_ax,i``,
-  ``T = Σ T_i`` and slips when ``sqrt(F² + (T/r̄)²) > μ_s·Σ N_i`` with
-  ``r̄ = Σ N_i·r_i / Σ N_i``; its nodes then slide in the direction
+  ``T = Σ T_i`` and slips when ``sqrt(F² + (T/r̄)²) > Σ μ_s,i·N_i`` with
+  ``r̄ = Σ μ_s,i·N_i·r_i / Σ μ_s,i·N_i``; its nodes then slide in the direction
   ``−(F, T·r_i/r̄²)`` (normalised), the sliding of a rigid body.
+
+**Per-node static factors** (``friction.intervals``, :mod:`athena_ros.model.friction`):
+μ_s,i = ``mu_static · static_ratio[i]``, with ``mu_static`` the largest factor
+and ``static_ratio`` (n+1,) each node's factor over it.  The kernel sums
+``static_ratio[i]·N_i`` (the "held" normal force) where it summed N_i, and
+multiplies by ``mu_static`` once, as before: with one factor everywhere the
+ratio is exactly 1.0 and every sum and product is the scalar one, bit for bit.
+The transfer length uses ``static_ratio·N/L`` at the element's two nodes.
 """
 
 from __future__ import annotations
@@ -40,12 +48,13 @@ def _slipping_pieces(
     radius: FloatArray,
     rigid: FloatArray,
     mu_static: float,
+    static_ratio: FloatArray,
 ) -> tuple[BoolArray, FloatArray]:
     n1 = candidates.size
     label = np.full(n1, -1)
     force = np.zeros(n1)
     torque = np.zeros(n1)
-    total_normal = np.zeros(n1)
+    held_normal = np.zeros(n1)
     moment = np.zeros(n1)
     radius_sum = np.zeros(n1)
     count = np.zeros(n1)
@@ -56,8 +65,10 @@ def _slipping_pieces(
         if not candidates[i]:
             continue
         if i > 0 and joined[i - 1] and label[i - 1] >= 0:
-            per_length_above = normal[i - 1] / node_length[i - 1] if node_length[i - 1] > 0.0 else 0.0
-            per_length = normal[i] / node_length[i] if node_length[i] > 0.0 else 0.0
+            held_above = static_ratio[i - 1] * normal[i - 1]
+            held = static_ratio[i] * normal[i]
+            per_length_above = held_above / node_length[i - 1] if node_length[i - 1] > 0.0 else 0.0
+            per_length = held / node_length[i] if node_length[i] > 0.0 else 0.0
             n_element = max(0.5 * (per_length_above + per_length), 0.0)
             along += math.sqrt(mu_static * n_element * rigid[i - 1])
             if math.floor(along) != piece:
@@ -70,8 +81,9 @@ def _slipping_pieces(
         label[i] = pieces
         force[pieces] += h_ax[i]
         torque[pieces] += h_rot[i]
-        total_normal[pieces] += normal[i]
-        moment[pieces] += normal[i] * radius[i]
+        held = static_ratio[i] * normal[i]
+        held_normal[pieces] += held
+        moment[pieces] += held * radius[i]
         radius_sum[pieces] += radius[i]
         count[pieces] += 1.0
     slip = np.zeros(n1, dtype=np.bool_)
@@ -80,9 +92,9 @@ def _slipping_pieces(
         k = label[i]
         if k < 0:
             continue
-        r_mean = moment[k] / total_normal[k] if total_normal[k] > 0.0 else radius_sum[k] / count[k]
+        r_mean = moment[k] / held_normal[k] if held_normal[k] > 0.0 else radius_sum[k] / count[k]
         tangential = torque[k] / r_mean if r_mean > 0.0 else 0.0
-        if math.hypot(force[k], tangential) <= mu_static * total_normal[k]:
+        if math.hypot(force[k], tangential) <= mu_static * held_normal[k]:
             continue
         slip[i] = True
         axial = -force[k]
@@ -105,14 +117,16 @@ def slipping_pieces(
     radius: FloatArray,
     rigid: FloatArray,
     mu_static: float,
+    static_ratio: FloatArray,
 ) -> tuple[BoolArray, FloatArray]:
     """(slip, slide): the stuck nodes whose piece slips, and their (axial, tangential) sliding direction.
 
     ``candidates`` (n+1,) the stuck nodes that may slip; ``joined`` (n,) the
     elements that hold their two nodes together; ``h_ax`` (N) and ``h_rot``
     (N·m) the hold reactions; ``normal`` (N) the normal forces; ``rigid`` (n,)
-    ``L_e²·c_e/δ`` per element (see the module docstring).
+    ``L_e²·c_e/δ`` per element; ``mu_static`` the largest static factor and ``static_ratio`` (n+1,) each
+    node's μ_s,i over it (all 1.0 with one factor; see the module docstring).
     """
     return _slipping_pieces(  # type: ignore[no-any-return]
-        candidates, joined, h_ax, h_rot, normal, node_length, radius, rigid, float(mu_static)
+        candidates, joined, h_ax, h_rot, normal, node_length, radius, rigid, float(mu_static), static_ratio
     )
