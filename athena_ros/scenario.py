@@ -1257,8 +1257,9 @@ def _friction_intervals(
                     f"{factor:g}), {_FRICTION.beyond}: at most 1.5; give this interval its own \"static\""
                 )
         name_value = interval.get("name")
+        # One that reaches well.depth runs on to ∞: a node's share may end a rounding error below TD.
         intervals.append(FrictionInterval(
-            start=start, end=min(end, depth), dynamic=dynamic, static=own_static,
+            start=start, end=math.inf if end >= depth else end, dynamic=dynamic, static=own_static,
             name=None if name_value is None else _name(name_value),
         ))
     return tuple(intervals)

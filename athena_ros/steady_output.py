@@ -17,7 +17,11 @@
   bit depth: ``operation, friction, bit_depth_*, hookload_*, surface_torque_*``.
 * ``steady_summary.json`` — per operation the hook load, surface torque,
   extremes and where they are, buckled length, lockup; the broomstick's
-  ranges; warnings.
+  ranges; warnings; with ``friction.intervals``, ``friction_intervals`` (each
+  interval's name, md range and factors as given).  With intervals the
+  ``friction`` of the summary and of ``broomstick.csv`` is the sweep factor of
+  :func:`~athena_ros.model.steady.solve_steady`: the largest factor in the
+  hole (usually the open hole's), the others scaled with it.
 * ``steady.png`` (tension and torque against depth, depth downwards) and
   ``broomstick.png`` (hook load against bit depth, depth downwards), unless
   ``--no-plots``.
@@ -93,6 +97,8 @@ class SteadyResultSet:
     results: tuple[SteadyResult, ...]
     broomstick: BroomstickResult
     wall_seconds: float = 0.0
+    #: ``friction.intervals`` as given, for the summary (md in m): name, from, to (None: to TD), dynamic, static.
+    friction_intervals: tuple[dict[str, Any], ...] = ()
 
     @property
     def node_md(self) -> FloatArray:
@@ -132,6 +138,11 @@ def run_steady(
         results=results,
         broomstick=broom,
         wall_seconds=time.perf_counter() - start,
+        friction_intervals=tuple(
+            {"name": i.name, "from_m": i.start, "to_m": None if math.isinf(i.end) else i.end,
+             "dynamic": i.dynamic, "static": i.static}
+            for i in (scenario.friction.intervals if scenario.friction is not None else ())
+        ),
     )
 
 
@@ -297,7 +308,7 @@ def steady_summary(result_set: SteadyResultSet, units: UnitSystem) -> dict[str, 
         },
         "wall_seconds": result_set.wall_seconds,
         "warnings": warnings,
-    }
+    } | ({"friction_intervals": result_set.friction_intervals} if result_set.friction_intervals else {})
 
 
 def _plot_steady(result_set: SteadyResultSet, path: Path, units: UnitSystem) -> None:

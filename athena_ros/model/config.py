@@ -175,7 +175,8 @@ class SurfaceSpec:
 @dataclass(frozen=True, kw_only=True)
 class FrictionInterval:
     """A stretch of the hole with its own friction: measured depths ``start`` < ``end`` (m, fixed in the
-    hole, not on the string), μ_d ``dynamic`` and μ_s ``static`` (None = no stick-slip there: μ_s = μ_d).
+    hole, not on the string; ``end`` ∞ = to the bottom of the hole, what the loader stores for an interval
+    that reaches well.depth), μ_d ``dynamic`` and μ_s ``static`` (None = no stick-slip there: μ_s = μ_d).
 
     The loader resolves inheritance: an interval without ``static`` in a file whose ``friction`` gives
     ``static_factor`` (or ``static``) gets ``static = factor · dynamic`` (factor = static / dynamic of the
