@@ -308,7 +308,19 @@ def steady_summary(result_set: SteadyResultSet, units: UnitSystem) -> dict[str, 
         },
         "wall_seconds": result_set.wall_seconds,
         "warnings": warnings,
-    } | ({"friction_intervals": result_set.friction_intervals} if result_set.friction_intervals else {})
+    } | ({"friction_intervals": [_interval_out(i, units) for i in result_set.friction_intervals]}
+         if result_set.friction_intervals else {})
+
+
+def _interval_out(interval: dict[str, Any], units: UnitSystem) -> dict[str, Any]:
+    """A friction interval of the summary with its md range in the output length unit (``from_ft``, ``to_ft``)."""
+    length = _suffix(Quantity.LENGTH, units)
+
+    def md(x: float | None) -> float | None:
+        return None if x is None else from_si(x, Quantity.LENGTH, units)
+
+    return {"name": interval["name"], f"from_{length}": md(interval["from_m"]), f"to_{length}": md(interval["to_m"]),
+            "dynamic": interval["dynamic"], "static": interval["static"]}
 
 
 def _plot_steady(result_set: SteadyResultSet, path: Path, units: UnitSystem) -> None:

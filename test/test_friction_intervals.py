@@ -29,8 +29,10 @@ Named analytic cases:
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -55,6 +57,9 @@ from athena_ros.model.friction import node_factors
 from athena_ros.model.steady import Operation, broomstick, solve_steady, steady_model
 from athena_ros.scenario import parse_scenario
 from athena_ros.simulate import simulate
+from athena_ros.steady_output import main as steady_main
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "config" / "scenarios"
 
 MUD = 10.0 * PPG
 DRILL_PIPE = (5.0 * INCH, 4.276 * INCH)
@@ -341,3 +346,18 @@ def test_loader_needs_a_static_factor_where_the_default_ratio_is_undefined() -> 
         "INTERVAL", "{dynamic: 0.3}")
     with pytest.raises(ScenarioError, match=r"^well\.yaml:8: friction\.intervals\[0\]: give \"static\""):
         parse_scenario(text, source="well.yaml")
+
+
+def test_steady_summary_lists_the_intervals_in_the_output_units(tmp_path: Path) -> None:
+    """`athena steady --units oilfield` on the cased/open-hole example: the summary's intervals carry their md
+    range in ft (5,000 ft shoe as given, open hole to TD = null) and the factors as given."""
+    out = tmp_path / "out"
+    rc = steady_main([str(EXAMPLES / "drill_pipe_cased_open_hole.yaml"), "--out", str(out), "--units", "oilfield",
+                      "--no-plots", "--friction", "0.32"])
+    assert rc == 0
+    intervals = json.loads((out / "steady_summary.json").read_text())["friction_intervals"]
+    assert [i["name"] for i in intervals] == ["casing", "open_hole"]
+    assert intervals[0]["from_ft"] == pytest.approx(0.0, abs=1e-9)
+    assert intervals[0]["to_ft"] == pytest.approx(5000.0, rel=1e-12)
+    assert intervals[1]["from_ft"] == pytest.approx(5000.0, rel=1e-12) and intervals[1]["to_ft"] is None
+    assert [i["dynamic"] for i in intervals] == [0.18, 0.32]
