@@ -61,6 +61,17 @@ Choices this loader makes where scenario.md leaves room:
 * ``bottom.release_force`` / ``stiffness`` may be present whatever the
   condition (scenario.md's example lists them with ``free``); they are only
   required for ``stuck_until`` / ``spring``.
+* ``friction.intervals``: cased and open hole with their own factors, by md
+  in the hole (fixed there as the string moves), in order of depth and not
+  overlapping (an interval may start where the one before ends), within
+  [0, well.depth]; ``from`` omitted is the end of the interval before (0 for
+  the first), ``to`` omitted is well.depth.  Each takes ``dynamic``
+  (required), ``static`` or ``static_factor`` (optional), ``name``.  Without
+  its own static factor an interval inherits the default's ratio
+  (``static_factor``, or ``static / dynamic``) times its own μ_d; with no
+  default static either, it has no stick-slip.  Where no interval applies the
+  default ``dynamic``/``static`` do.  A node takes the mean factor over its
+  share of hole (:mod:`athena_ros.model.friction`).
 * ``name`` defaults to the file's stem (``"scenario"`` for text without a file).
 * **Live** (:func:`load_scenario` with ``live=True``, for the ROS node):
   ``solver.duration`` may be omitted and is always ``inf`` (the twin runs
@@ -92,19 +103,16 @@ all (aliases counted as what they repeat).
 
 from __future__ import annotations
 
-import contextlib
 import csv
-import difflib
-import enum
 import itertools
 import math
 import os
 import re
 import stat
-from collections.abc import Callable, Collection, Mapping, Sequence
-from dataclasses import dataclass, field, replace
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import NamedTuple, TypeVar
+from typing import NamedTuple
 
 import numpy as np
 import yaml
@@ -118,6 +126,7 @@ from athena_ros.model.config import (
     BottomCondition,
     BottomSpec,
     DampingSpec,
+    FrictionInterval,
     FrictionSpec,
     InitialState,
     Material,
@@ -136,10 +145,17 @@ from athena_ros.model.config import (
 )
 from athena_ros.model.well import DEFAULT_BUILD_RATE, STATION_SPACING, WellPath, dogleg, unit_tangent
 from athena_ros.units import Dimension, format_quantity, parse_quantity, rpm_to_rad_per_s
+from athena_ros.yaml_source import (
+    _Mapping,
+    _one_line,
+    _shorten,
+    _shorten_path,
+    _Source,
+    _suggestion,
+    _Value,
+)
 
 __all__ = ["load_scenario", "parse_scenario", "parse_scenario_text"]
-
-_E = TypeVar("_E", bound=enum.Enum)
 
 
 #: Output samples per model step when ``solver.output_interval`` is omitted.
@@ -149,222 +165,6 @@ DEFAULT_OUTPUT_STEPS = 10
 RESERVED_PROBE_NAMES = frozenset({"surface", "bottom"})
 
 _BAD_NAME_CHARS = re.compile(r'[.,"\n\r\t]')
-
-#: Values longer than this are shortened in messages (a 5000-digit number stays one readable line).
-_SHOWN_CHARS = 48
-
-
-def _one_line(text: str) -> str:
-    """``text`` with its line breaks folded into spaces (every message is one line)."""
-    return " ".join(part.strip() for part in text.splitlines() if part.strip())
-
-
-def _shorten(text: str) -> str:
-    return text if len(text) <= _SHOWN_CHARS else f"{text[: _SHOWN_CHARS - 1]}…"
-
-
-_PATH_SEGMENT = re.compile(r"\[\d+\]|\.?[^.\[]+")
-
-
-def _shorten_path(path: str) -> str:
-    """A key path cut after its last whole segment that fits (``well.depth[0][0]…``)."""
-    if len(path) <= _SHOWN_CHARS:
-        return path
-    kept = ""
-    for segment in _PATH_SEGMENT.findall(path):
-        if len(kept) + len(segment) > _SHOWN_CHARS - 1:
-            break
-        kept += segment
-    return f"{kept or path[: _SHOWN_CHARS - 1]}…"
-
-
-# --- the node tree with paths and lines ------------------------------------------------------------
-
-
-@dataclass
-class _Cursor:
-    """The value the loader read last: where an unexpected failure is reported."""
-
-    line: int = 1
-    path: str = ""
-
-
-@dataclass(frozen=True)
-class _Source:
-    """Where the text came from: the name used in messages and the folder relative paths start from."""
-
-    name: str
-    base_dir: Path
-    cursor: _Cursor = field(default_factory=_Cursor, compare=False)
-
-    def error(self, line: int, path: str, message: str) -> ScenarioError:
-        return ScenarioError(self.locate(line, path, message))
-
-    def locate(self, line: int, path: str, message: str) -> str:
-        message = _one_line(message)
-        return f"{self.name}:{line}: {path}: {message}" if path else f"{self.name}:{line}: {message}"
-
-
-def _kind_of(node: yaml.Node) -> str:
-    if isinstance(node, yaml.MappingNode):
-        return "a mapping"
-    if isinstance(node, yaml.SequenceNode):
-        return "a list"
-    return f"the value {_shorten(str(node.value))!r}" if node.value else "an empty value"
-
-
-_INT_TAG = "tag:yaml.org,2002:int"
-_FLOAT_TAG = "tag:yaml.org,2002:float"
-
-
-@dataclass(frozen=True)
-class _Value:
-    """One YAML node with its dotted key path; ``key_line`` is the line of the key that introduced it."""
-
-    source: _Source
-    node: yaml.Node
-    path: str
-    key_line: int
-
-    @property
-    def line(self) -> int:
-        return int(self.node.start_mark.line) + 1
-
-    def _visit(self) -> None:
-        self.source.cursor.line, self.source.cursor.path = self.line, self.path
-
-    def error(self, message: str, *, at_key: bool = False) -> ScenarioError:
-        return self.source.error(self.key_line if at_key else self.line, self.path, message)
-
-    @property
-    def raw(self) -> str:
-        """The text as the user wrote it (shortened if very long)."""
-        return _shorten(str(self.node.value)) if isinstance(self.node, yaml.ScalarNode) else self.path
-
-    @property
-    def shown(self) -> str:
-        """The value for messages: a number as written, a text in double quotes."""
-        is_number = self.node.tag in (_INT_TAG, _FLOAT_TAG)
-        return self.raw if is_number else f'"{self.raw}"'
-
-    def scalar(self) -> object:
-        self._visit()
-        if not isinstance(self.node, yaml.ScalarNode):
-            raise self.error(f"expected a single value, got {_kind_of(self.node)}")
-        if self.node.tag == _INT_TAG and len(self.node.value) > 30:
-            digits = sum(character.isdigit() for character in self.node.value)
-            raise self.error(f"{self.shown} is a number of {digits} digits: too large for any value here")
-        try:
-            return yaml.constructor.SafeConstructor().construct_object(self.node)
-        except yaml.MarkedYAMLError as error:
-            raise self.error(f"cannot read {self.shown}: {error.problem or 'unreadable'}") from error
-        except (yaml.YAMLError, ArithmeticError, ValueError, TypeError, AttributeError) as error:
-            raise self.error(f"cannot read {self.shown}: {error}") from error
-
-    def is_null(self) -> bool:
-        return isinstance(self.node, yaml.ScalarNode) and self.scalar() is None
-
-    def quantity(self, dimension: Dimension) -> float:
-        value = self.scalar()
-        try:
-            return parse_quantity(value, dimension, where=self.path)
-        except UnitError as error:
-            raise UnitError(self.source.locate(self.line, "", str(error))) from error
-
-    def number(self) -> float:
-        value = self.scalar()
-        if isinstance(value, str):
-            with contextlib.suppress(ValueError):  # e.g. "1e-3", which YAML 1.1 reads as text
-                value = float(value)
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise self.error(f"expected a plain number, got {self.shown}")
-        try:
-            x = float(value)
-        except OverflowError:
-            raise self.error(f"{self.shown} is too large a number") from None
-        if not math.isfinite(x):
-            raise self.error(f"{self.shown} is not a finite number")
-        return x
-
-    def integer(self) -> int:
-        value = self.scalar()
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise self.error(f"expected a whole number, got {self.shown}")
-        return value
-
-    def text(self) -> str:
-        value = self.scalar()
-        if not isinstance(value, str) or not value.strip():
-            raise self.error(f"expected a text, got {self.shown}")
-        return value
-
-    def choice(self, enum_type: type[_E]) -> _E:
-        value = self.scalar()
-        choices = [member.value for member in enum_type]
-        if isinstance(value, str):
-            for member in enum_type:
-                if member.value == value:
-                    return member
-        message = f"{self.shown} is not one of {' | '.join(choices)}{_suggestion(str(value), choices)}"
-        raise self.error(message)
-
-    def mapping(self, allowed: Collection[str], *, listed: Collection[str] | None = None) -> _Mapping:
-        """This node as a mapping whose keys must all be in ``allowed`` (``listed`` in messages)."""
-        self._visit()
-        if not isinstance(self.node, yaml.MappingNode):
-            raise self.error(f"expected a mapping (key: value), got {_kind_of(self.node)}")
-        entries: dict[str, _Value] = {}
-        for key_node, value_node in self.node.value:
-            key_line = int(key_node.start_mark.line) + 1
-            key = key_node.value if isinstance(key_node, yaml.ScalarNode) else None
-            if not isinstance(key, str) or key_node.tag != "tag:yaml.org,2002:str":
-                where = self.path or "top level"
-                raise self.source.error(key_line, where, f"a key must be a name, got {_kind_of(key_node)}")
-            path = f"{self.path}.{key}" if self.path else key
-            if key not in allowed:
-                valid = ", ".join(sorted(allowed if listed is None else listed))
-                message = f"unknown key{_suggestion(key, allowed)}; valid keys: {valid}"
-                raise self.source.error(key_line, _shorten_path(path), message)
-            if key in entries:
-                message = f"duplicate key (first given at line {entries[key].key_line})"
-                raise self.source.error(key_line, path, message)
-            entries[key] = _Value(self.source, value_node, path, key_line)
-        return _Mapping(self, entries)
-
-    def sequence(self, *, min_items: int = 0) -> list[_Value]:
-        self._visit()
-        if not isinstance(self.node, yaml.SequenceNode):
-            raise self.error(f"expected a list, got {_kind_of(self.node)}")
-        items = [
-            _Value(self.source, node, f"{self.path}[{index}]", int(node.start_mark.line) + 1)
-            for index, node in enumerate(self.node.value)
-        ]
-        if len(items) < min_items:
-            raise self.error(f"expected at least {min_items} item{'s' if min_items > 1 else ''}, got {len(items)}")
-        return items
-
-
-@dataclass(frozen=True)
-class _Mapping:
-    value: _Value
-    entries: Mapping[str, _Value]
-
-    def get(self, key: str) -> _Value | None:
-        return self.entries.get(key)
-
-    def require(self, key: str, *, why: str = "") -> _Value:
-        if key not in self.entries:
-            message = f'missing required key "{key}"{why}'
-            raise self.value.source.error(self.value.key_line, self.value.path, message)
-        return self.entries[key]
-
-    def error(self, message: str) -> ScenarioError:
-        return self.value.error(message, at_key=True)
-
-
-def _suggestion(key: str, valid: Collection[str]) -> str:
-    close = difflib.get_close_matches(key, list(valid), n=1, cutoff=0.6)
-    return f' (did you mean "{close[0]}"?)' if close else ""
 
 
 # --- value checks -----------------------------------------------------------------------------------
@@ -1143,25 +943,29 @@ def _rpm(value: _Value) -> float:
 _FRICTION = _Bound(limits.MAX_FRICTION, "more than any friction coefficient")
 
 
-def _friction(value: _Value) -> FrictionSpec:
-    friction = value.mapping({"dynamic", "static", "static_factor", "sticking_velocity"})
-    dynamic_value = friction.require("dynamic")
-    dynamic = _within(dynamic_value, dynamic_value.number(), None, high=_FRICTION)
-    if dynamic < 0.0:
-        raise dynamic_value.error(f"{dynamic_value.shown} must not be negative")
-    static_value, factor_value = friction.get("static"), friction.get("static_factor")
-    static = None
+def _coefficient(value: _Value) -> float:
+    """A friction coefficient: a plain number in [0, 1.5]."""
+    mu = _within(value, value.number(), None, high=_FRICTION)
+    if mu < 0.0:
+        raise value.error(f"{value.shown} must not be negative")
+    return mu
+
+
+def _static(mapping: _Mapping, dynamic: float, dynamic_value: _Value) -> tuple[float | None, float | None]:
+    """(μ_s, its factor over μ_d) from ``static`` or ``static_factor`` of ``mapping``; (None, None) without."""
+    static_value, factor_value = mapping.get("static"), mapping.get("static_factor")
     if static_value is not None and factor_value is not None:
         raise factor_value.error('give "static" or "static_factor", not both', at_key=True)
     if static_value is not None:
         static = static_value.number()
         if static < dynamic:
             message = (
-                f"{static_value.shown} is less than friction.dynamic ({dynamic_value.shown}); "
+                f"{static_value.shown} is less than {dynamic_value.path} ({dynamic_value.shown}); "
                 "static friction must be at least the dynamic one"
             )
             raise static_value.error(message)
         _within(static_value, static, None, high=_FRICTION)
+        return static, (static / dynamic if dynamic > 0.0 else (1.0 if static == 0.0 else None))
     if factor_value is not None:
         factor = factor_value.number()
         if factor < 1.0:
@@ -1170,11 +974,83 @@ def _friction(value: _Value) -> FrictionSpec:
         if static > limits.MAX_FRICTION:
             message = f"{factor_value.shown} makes the static friction {static:g}, {_FRICTION.beyond}: at most 1.5"
             raise factor_value.error(message)
+        return static, factor
+    return None, None
+
+
+def _friction(value: _Value, *, depth: float, depth_line: int) -> FrictionSpec:
+    friction = value.mapping({"dynamic", "static", "static_factor", "sticking_velocity", "intervals"})
+    dynamic_value = friction.require("dynamic")
+    dynamic = _coefficient(dynamic_value)
+    static, factor = _static(friction, dynamic, dynamic_value)
+    intervals_value = friction.get("intervals")
+    intervals: tuple[FrictionInterval, ...] = ()
+    if intervals_value is not None:
+        intervals = _friction_intervals(intervals_value, static=static, factor=factor, depth=depth,
+                                        depth_line=depth_line)
     sticking_value = friction.get("sticking_velocity")
     if sticking_value is None:
-        return FrictionSpec(dynamic=dynamic, static=static)
+        return FrictionSpec(dynamic=dynamic, static=static, intervals=intervals)
     sticking_velocity = _positive(sticking_value, Dimension.VELOCITY, high=_SPEED)
-    return FrictionSpec(dynamic=dynamic, static=static, sticking_velocity=sticking_velocity)
+    return FrictionSpec(dynamic=dynamic, static=static, sticking_velocity=sticking_velocity, intervals=intervals)
+
+
+def _friction_intervals(
+    value: _Value, *, static: float | None, factor: float | None, depth: float, depth_line: int
+) -> tuple[FrictionInterval, ...]:
+    """``friction.intervals``: by md in the hole, ascending, not overlapping, within [0, well.depth].
+
+    ``from`` omitted: the end of the interval before (0 for the first); ``to`` omitted: well.depth.
+    Without ``static``/``static_factor`` an interval takes the default's factor (``static_factor``, or
+    ``static / dynamic``) times its own μ_d, or no stick-slip where the default has none.
+    """
+    items = value.sequence()
+    if len(items) > limits.MAX_FRICTION_INTERVALS:
+        message = f"{len(items):,} friction intervals, more than {limits.MAX_FRICTION_INTERVALS:,}"
+        raise value.error(message, at_key=True)
+    hole = format_quantity(depth, Dimension.LENGTH)
+    intervals: list[FrictionInterval] = []
+    for item in items:
+        interval = item.mapping({"from", "to", "dynamic", "static", "static_factor", "name"})
+        start_value, end_value = interval.get("from"), interval.get("to")
+        top = intervals[-1].end if intervals else 0.0
+        start = top if start_value is None else _non_negative(start_value, Dimension.LENGTH)
+        if start_value is not None and start < top:
+            raise start_value.error(
+                f"{start_value.shown} overlaps the interval before (it ends at {format_quantity(top, Dimension.LENGTH)}; "
+                "intervals in order of depth)"
+            )
+        if start >= depth:
+            where = start_value if start_value is not None else item
+            shown = start_value.shown if start_value is not None else f"from {format_quantity(start, Dimension.LENGTH)}"
+            raise where.error(f"{shown} is not above well.depth ({hole}, line {depth_line}): the interval is not in the hole")
+        end = depth if end_value is None else end_value.quantity(Dimension.LENGTH)
+        if end_value is not None and end <= start:
+            raise end_value.error(f"{end_value.shown} must be deeper than from ({format_quantity(start, Dimension.LENGTH)})")
+        if end_value is not None and end > depth * (1.0 + 1e-12):
+            raise end_value.error(f"{end_value.shown} is deeper than well.depth ({hole}, line {depth_line})")
+        dynamic_value = interval.require("dynamic")
+        dynamic = _coefficient(dynamic_value)
+        own_static, _ = _static(interval, dynamic, dynamic_value)
+        if own_static is None and static is not None:
+            if factor is None:
+                raise interval.error(
+                    'give "static" or "static_factor": the default\'s static/dynamic ratio is undefined '
+                    "with friction.dynamic 0"
+                )
+            own_static = factor * dynamic
+            if own_static > limits.MAX_FRICTION:
+                raise dynamic_value.error(
+                    f"{dynamic_value.shown} makes the static friction {own_static:g} (the default's factor "
+                    f"{factor:g}), {_FRICTION.beyond}: at most 1.5; give this interval its own \"static\""
+                )
+        name_value = interval.get("name")
+        # One that reaches well.depth runs on to ∞: a node's share may end a rounding error below TD.
+        intervals.append(FrictionInterval(
+            start=start, end=math.inf if end >= depth else end, dynamic=dynamic, static=own_static,
+            name=None if name_value is None else _name(name_value),
+        ))
+    return tuple(intervals)
 
 
 def _damping(value: _Value) -> DampingSpec:
@@ -1548,7 +1424,7 @@ def _parse(text: str, source: _Source, *, default_name: str, path: Path | None, 
         solver=_solver(top.require("solver"), live=live, string=string),
         bottom=BottomSpec() if bottom_value is None else _bottom(bottom_value),
         surface=SurfaceSpec() if surface_value is None else _surface(surface_value, live=live),
-        friction=None if friction_value is None else _friction(friction_value),
+        friction=None if friction_value is None else _friction(friction_value, depth=well.depth, depth_line=depth_line),
         damping=DampingSpec() if damping_value is None else _damping(damping_value),
         initial=InitialState.REST if initial_value is None else initial_value.choice(InitialState),
         probes=tuple(probe for probe, _ in probes),

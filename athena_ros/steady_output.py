@@ -17,13 +17,21 @@
   bit depth: ``operation, friction, bit_depth_*, hookload_*, surface_torque_*``.
 * ``steady_summary.json`` — per operation the hook load, surface torque,
   extremes and where they are, buckled length, lockup; the broomstick's
-  ranges; warnings.
+  ranges; warnings; with ``friction.intervals``, ``friction_intervals`` (each
+  interval's name, md range and factors as given).  With intervals the
+  ``friction`` of the summary and of ``broomstick.csv`` is the sweep factor of
+  :func:`~athena_ros.model.steady.solve_steady`: the largest factor in the
+  hole (usually the open hole's), the others scaled with it.
 * ``steady.png`` (tension and torque against depth, depth downwards) and
   ``broomstick.png`` (hook load against bit depth, depth downwards), unless
   ``--no-plots``.
 
-Values are in SI or oilfield units (:mod:`athena_ros.units`); NaN (above a
-lockup) is written ``nan`` in CSV and ``null`` in JSON.  The CSVs and the
+Values are in SI or oilfield units (:mod:`athena_ros.units`).  Where the
+string locks up there is no steady answer above the lockup point: those cells
+are left empty in the CSVs (never ``nan``), ``steady.csv`` carries an
+``OP.locked`` column (1 above the lockup, 0 below) and ``broomstick.csv`` a
+``locked`` column (1 where the hook load has no solution), and the JSON
+gives ``null`` with the lockup depth beside it.  So no file ever holds a NaN.  The CSVs and the
 summary's keys use scenario.md's suffixes (``lbf``, ``ftps``); the summary
 also gives the hook load, tensions, torques and speed in the display units
 where they differ (``hookload_klbf``, ``axial_speed_ftpmin``; ``hookload_kN``,
@@ -89,6 +97,8 @@ class SteadyResultSet:
     results: tuple[SteadyResult, ...]
     broomstick: BroomstickResult
     wall_seconds: float = 0.0
+    #: ``friction.intervals`` as given, for the summary (md in m): name, from, to (None: to TD), dynamic, static.
+    friction_intervals: tuple[dict[str, Any], ...] = ()
 
     @property
     def node_md(self) -> FloatArray:
@@ -128,6 +138,11 @@ def run_steady(
         results=results,
         broomstick=broom,
         wall_seconds=time.perf_counter() - start,
+        friction_intervals=tuple(
+            {"name": i.name, "from_m": i.start, "to_m": None if math.isinf(i.end) else i.end,
+             "dynamic": i.dynamic, "static": i.static}
+            for i in (scenario.friction.intervals if scenario.friction is not None else ())
+        ),
     )
 
 
@@ -139,7 +154,8 @@ def _suffix(quantity: Quantity, units: UnitSystem) -> str:
 
 
 def _cell(value: float) -> str:
-    return f"{value:.9g}"
+    """A number as written in the CSVs; empty where there is no answer (above a lockup)."""
+    return f"{value:.9g}" if math.isfinite(value) else ""
 
 
 def steady_columns(result_set: SteadyResultSet, units: UnitSystem) -> list[tuple[str, NDArray[Any]]]:
@@ -156,6 +172,7 @@ def steady_columns(result_set: SteadyResultSet, units: UnitSystem) -> list[tuple
             (f"{op}.torque_{torque}", from_si(result.torque, Quantity.TORQUE, units)),
             (f"{op}.normal_force_{force}", from_si(result.normal_force, Quantity.FORCE, units)),
             (f"{op}.buckling", result.buckling),
+            (f"{op}.locked", (~np.isfinite(result.tension)).astype(np.int64)),
         ]
     return columns
 
@@ -179,7 +196,8 @@ def _write_steady_csv(result_set: SteadyResultSet, path: Path, units: UnitSystem
 
 def _write_broomstick_csv(broom: BroomstickResult, path: Path, units: UnitSystem) -> None:
     force, length, torque = (_suffix(q, units) for q in (Quantity.FORCE, Quantity.LENGTH, Quantity.TORQUE))
-    header = ["operation", "friction", f"bit_depth_{length}", f"hookload_{force}", f"surface_torque_{torque}"]
+    header = ["operation", "friction", f"bit_depth_{length}", f"hookload_{force}", f"surface_torque_{torque}",
+              "locked"]
     depth = from_si(broom.bit_depth, Quantity.LENGTH, units)
     rows = []
     for o, operation in enumerate(broom.operations):
@@ -187,7 +205,9 @@ def _write_broomstick_csv(broom: BroomstickResult, path: Path, units: UnitSystem
             hook = from_si(broom.hookload[o, f], Quantity.FORCE, units)
             surface = from_si(broom.surface_torque[o, f], Quantity.TORQUE, units)
             for d in range(depth.size):
-                rows.append([operation.value, f"{mu:g}", _cell(depth[d]), _cell(hook[d]), _cell(surface[d])])
+                locked = int(not math.isfinite(hook[d]))
+                rows.append([operation.value, f"{mu:g}", _cell(depth[d]), _cell(hook[d]), _cell(surface[d]),
+                             str(locked)])
     _write_csv(path, header, rows)
 
 
@@ -288,7 +308,19 @@ def steady_summary(result_set: SteadyResultSet, units: UnitSystem) -> dict[str, 
         },
         "wall_seconds": result_set.wall_seconds,
         "warnings": warnings,
-    }
+    } | ({"friction_intervals": [_interval_out(i, units) for i in result_set.friction_intervals]}
+         if result_set.friction_intervals else {})
+
+
+def _interval_out(interval: dict[str, Any], units: UnitSystem) -> dict[str, Any]:
+    """A friction interval of the summary with its md range in the output length unit (``from_ft``, ``to_ft``)."""
+    length = _suffix(Quantity.LENGTH, units)
+
+    def md(x: float | None) -> float | None:
+        return None if x is None else from_si(x, Quantity.LENGTH, units)
+
+    return {"name": interval["name"], f"from_{length}": md(interval["from_m"]), f"to_{length}": md(interval["to_m"]),
+            "dynamic": interval["dynamic"], "static": interval["static"]}
 
 
 def _plot_steady(result_set: SteadyResultSet, path: Path, units: UnitSystem) -> None:

@@ -14,7 +14,7 @@ jar/accelerator loads and applied torques.
 Each step iterates (model.md §3): solve axial and torsional → recompute
 tension, wall contact force and friction → check the discrete modes (jar and
 accelerator modes, a sliding node that would reverse within the step sticks,
-a run of stuck nodes whose summed hold reaction exceeds μ_s·ΣN slips, the top-drive torque
+a run of stuck nodes whose summed hold reaction exceeds Σμ_s,i·N_i slips, the top-drive torque
 limit, a ``stuck_until`` bottom breaking free) → solve again, until the
 displacement change is below the tolerance and no mode changed.  The
 iteration count is reported; hitting the cap flags non-convergence.
@@ -56,6 +56,16 @@ threshold to slip is μ_d·N: plain Coulomb friction with no stick-slip jump.
 A node touches the wall when N exceeds :attr:`Engine.contact_floor` (a
 numerical zero, 1e-9 of the heaviest node's weight).
 
+**Friction by interval** (``friction.intervals``: cased and open hole by md,
+fixed in the hole).  μ_d and μ_s are per-node arrays, computed once in
+``__init__`` by :func:`~athena_ros.model.friction.node_factors` (each node the
+mean factor over its share of hole): ``Engine.mu_dynamic`` (n+1,) multiplies N
+wherever the scalar did (the step's friction, the equilibrium of the initial
+state); the stuck-run test takes ``Engine.mu_static`` (now the largest μ_s, a
+float) and ``Engine.static_ratio`` (n+1,) = μ_s,i / that, so a run's capacity
+is Σ μ_s,i·N_i.  Without intervals the arrays hold the scalars and the ratio is
+exactly 1.0: the same floating-point results as the scalar code.
+
 Breakaway is tested on stuck runs, not nodes (model.md §4 "Mesh independence").
 A stuck node is held by a hold spring, a numerical device 1e6 times stiffer
 than any element.  Between stuck nodes nothing moves, so the elements of a
@@ -64,25 +74,27 @@ the hold spring of the first stuck node it reaches: the static friction of a
 stuck stretch is statically indeterminate, and the hold springs resolve it in
 the worst way, all on one node.  Tested node by node, a stiff BHA then peels
 off one node at a time at μ_s·N_i above its dynamic drag, and its breakaway
-falls towards μ_d·ΣN·r as the elements shrink.  Physically the load spreads
-along the stretch over the load-transfer length ``ℓ ≈ sqrt(EA·δ/(μ_s·n))`` set
-by the contacts' tangential compliance (δ the presliding displacement, n the
-normal force per length); a stretch shorter than ℓ (a BHA, a tool string)
-mobilises its contacts together and breaks away as one body at μ_s·ΣN.  The
-soft-string model does not resolve δ, so it takes this rigid-body limit for
-every run of consecutive stuck nodes the string holds together
-(:func:`athena_ros.model.kernel.slipping_runs`): the run slips when the resultant of its summed
-hold reactions exceeds its summed capacity, and all its nodes slide against
-it.  The step's own solve then sorts out what moves with the load: a stiff run
-moves as one (its elements carry the load on within the step), while the far
-nodes of a flexible run, which feel only their own friction, reverse and stick
-again at once (the rule above), so a released cable still peels from its
-loaded end.  What the run test adds for a long flexible stretch is that, until
-its summed capacity is reached, it holds a load at its end that its first
-nodes could not hold alone: the rigid-body limit, an upper bound on the static
-hold of a stretch much longer than ℓ (docs/physics-notes.md, working tension
-down).  test_breakaway.py checks breakaway, stick-slip period and peak speed
-against the torsional pendulum at 100, 50 and 25 ft elements.
+falls towards μ_d·ΣN·r as the elements shrink.  Physically a stretch spreads
+the load over its contacts as far as their tangential compliance lets it: a
+contact slides after a presliding displacement δ (wall climbing of a pipe
+turned on the low side, shear of the mud cake), and a stretch of length L
+spreads a load at its end over the transfer length ``ℓ = sqrt(δ/(μ_s·n·c))``
+(n the normal force per length, c = 1/EA axially, r²/GJ in rotation: a bar on
+an elastic foundation of stiffness μ_s·n/δ).  A stretch shorter than ℓ
+mobilises all its contacts together and breaks away as one body at μ_s·ΣN; a
+longer one first slips at its loaded end, at μ_s·n·ℓ, and yields piece by
+piece.  So (:func:`athena_ros.model.kernel.slipping_runs`): consecutive stuck nodes that
+the string holds together form a run, cut from its top into pieces no longer
+than that transfer length; a piece slips when the resultant of its summed hold
+reactions exceeds its summed capacity, and all its nodes slide against it.
+The step's own solve then sorts out what moves with the load: a stiff piece
+moves as one, nodes that feel only their own friction reverse and stick again
+(the rule above).  δ = :data:`PRESLIDING_DISPLACEMENT` (1 cm, not measured)
+makes ℓ ~140 m of 8 in drill collars in torsion and 90–290 m of wireline
+cable: a BHA of a few hundred feet breaks away as one body, a stuck cable in
+pieces.  test_breakaway.py checks breakaway, stick-slip period and
+peak speed against the torsional pendulum at 100, 50 and 25 ft elements;
+docs/physics-notes.md gives the argument and the numbers.
 """
 
 from __future__ import annotations
@@ -109,6 +121,7 @@ from athena_ros.model.elements import (
     jar_linearisation,
     jar_position,
 )
+from athena_ros.model.friction import node_factors
 from athena_ros.model.mesh import Mesh, build_mesh
 from athena_ros.model.schemes import weights
 from athena_ros.model.timeline import profile_value
@@ -122,6 +135,9 @@ BoolArray = NDArray[np.bool_]
 HOLD_FACTOR = 1e6
 #: Below this bottom speed (rad/s) a bit torque is applied as a linear (viscous) law, to avoid chatter.
 BIT_TORQUE_REFERENCE_SPEED = 0.1
+#: Presliding displacement δ of a wall contact, m: how far a stuck stretch may deform under its own static
+#: friction and still break away as one body (the length it holds together; module docstring).
+PRESLIDING_DISPLACEMENT = 0.01
 #: Fixed-point iterations the initial equilibrium may take (T ↔ N) before it raises.
 EQUILIBRIUM_ITERATIONS = 200
 
@@ -312,14 +328,21 @@ class Engine:
         self.torsion_damping_bands = stiffness_bands(self.beta * self.k_torsion)
 
         friction = scenario.friction
-        self.mu_dynamic = friction.dynamic if friction else 0.0
-        self.mu_static = (friction.static if friction.static is not None else friction.dynamic) if friction else 0.0
+        #: (n+1,) μ_d and μ_s of each node (friction.intervals by md; the scalars in every node without them).
+        self.mu_dynamic, mu_static = node_factors(mesh, friction)
+        #: The stuck-run test takes μ_s,i = mu_static · static_ratio[i] (stickslip.py): the largest μ_s
+        #: and each node's share of it, exactly 1.0 everywhere with one factor.
+        self.mu_static = float(mu_static.max()) if mu_static.size else 0.0
+        self.static_ratio = mu_static / self.mu_static if self.mu_static > 0.0 else np.ones_like(mu_static)
         self.sticking_velocity = friction.sticking_velocity if friction else 0.0
-        self.friction_on = friction is not None and self.mu_dynamic > 0.0
+        self.friction_on = friction is not None and bool(np.any(self.mu_dynamic > 0.0))
         #: A node touches the wall (and can stick) when its normal force exceeds this numerical zero, N:
         #: round-off of T·Δt̂ on a straight hole or of a weightless piece must not make a contact.
         self.contact_floor = 1e-9 * max(float(np.max(np.abs(mesh.node_buoyed_weight))), 1e-300)
-        self.stick_slip = friction is not None and friction.static is not None
+        self.rigid_measure = self._rigid_measure()
+        self.stick_slip = friction is not None and (
+            friction.static is not None or any(i.static is not None for i in friction.intervals)
+        )
 
         self.jar = self._jar_model()
         self.accelerator_model = self._accelerator_model()
@@ -354,6 +377,16 @@ class Engine:
     @property
     def node_md(self) -> FloatArray:
         return self.mesh.node_md
+
+    def pop_events(self) -> list[Event]:
+        """The events (:class:`Event`) recorded since the last call, oldest first, and forget them.
+
+        ``events`` keeps every event until drained: an offline run reads the
+        whole list at its end, a long-lived caller (the live twin) drains it
+        now and then so that it does not grow without bound.
+        """
+        drained, self.events = self.events, []
+        return drained
 
     def _jar_model(self) -> JarModel | None:
         e = self.mesh.jar_element
@@ -491,7 +524,7 @@ class Engine:
         """Static (or steady-sliding) equilibrium with the surface held at 0 and the bottom free.
 
         Axially ``K·u = W − μ_d·N(T)·d_ax − B·V`` and in rotation
-        ``K_r·θ = −μ_d·N·r·d_tan − B_r·ω + τ_bit`` (``drag`` = (B·V, B_r·ω), the
+        ``K_r·θ = −μ_d·N·r·d_tan − B_r·ω + τ_bit`` (μ_d the per-node array) (``drag`` = (B·V, B_r·ω), the
         viscous forces of the steady motion).  Sliding nodes (``direction`` ≠ 0)
         carry dynamic friction μ_d·N(T) against their direction; N depends on
         T, so the axial solve is a fixed point, iterated until the displacement
@@ -603,6 +636,30 @@ class Engine:
             tension[element] = k_mode * (u[element + 1] - u[element]) + r0
         return tension
 
+    def _rigid_measure(self) -> FloatArray:
+        """(n,) ``L_e²·c_e/δ`` per element: its share of the rigid-length measure of a stuck run.
+
+        Contacts that slide after a presliding displacement δ at μ_s·n per
+        length are an elastic foundation of stiffness μ_s·n/δ per length under
+        a string of compliance c per length (``1/EA`` axially, ``r²/GJ`` in
+        rotation, a twist θ sliding the surface by r·θ; the larger counts).  A
+        load at one end spreads over the transfer length
+        ``ℓ = sqrt(δ/(μ_s·n·c))``: a stretch shorter than ℓ moves as one body
+        (its own deformation under its static friction, ~μ_s·n·c·L²/2, stays
+        below δ/2), a longer one first slips at its loaded end, at
+        ``μ_s·n·ℓ = sqrt(μ_s·n·δ/c)``.  A stretch holds together while
+        ``Σ_e L_e·sqrt(μ_s·n_e·c_e/δ) ≤ 1`` over its elements; this returns
+        ``L_e²·c_e/δ``, which :func:`kernel.slipping_runs` multiplies by μ_s·n_e
+        under the root.
+        """
+        mesh = self.mesh
+        length = mesh.element_length
+        axial = 1.0 / np.maximum(self.k_axial * length, 1e-300)  # 1/EA
+        radius = mesh.element_property("outer_radius")
+        torsion = np.where(self.k_torsion > 0.0, radius**2 / np.maximum(self.k_torsion * length, 1e-300), 0.0)
+        compliance = np.maximum(axial, torsion)
+        return np.asarray(length**2 * compliance / PRESLIDING_DISPLACEMENT, dtype=float)
+
     # ------------------------------------------------------------------ the flat state
 
     def _build_arrays(self) -> None:
@@ -648,6 +705,9 @@ class Engine:
         self._slots = slots
         self._extra = np.array(extra, dtype=float).reshape(-1, 7)
         ei = contact.bending_stiffness
+        nodes[kernel.R_MU_D] = self.mu_dynamic
+        nodes[kernel.R_SRATIO] = self.static_ratio
+        nodes[kernel.R_RIGID, :-1] = self.rigid_measure
         nodes[kernel.R_BQ] = np.divide(contact.clearance * contact.node_length, ei, out=np.zeros(n1), where=ei > 0)
         index = np.zeros(kernel.I_PIECES + n1 + 1, dtype=np.int64)
         index[kernel.I_PIECES:kernel.I_PIECES + n1] = contact.piece_offset
@@ -660,7 +720,6 @@ class Engine:
         stick = bottom.bit_stick
         s[kernel.P_HOLD_AX] = self.hold_axial
         s[kernel.P_HOLD_TO] = self.hold_torsion
-        s[kernel.P_MU_D] = self.mu_dynamic
         s[kernel.P_MU_S] = self.mu_static
         s[kernel.P_VSTICK] = self.sticking_velocity
         s[kernel.P_FRICTION] = self.friction_on

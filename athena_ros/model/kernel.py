@@ -179,6 +179,9 @@ R_HIST_A = next(_rows)  # the step's fixed right-hand side W − Σα_k·u_{j−
 R_HIST_T = next(_rows)  # (torsional)
 R_BQ = next(_rows)  # buckling factor r_c·ΔL/EI (contact.py)
 R_NSCR = next(_rows)  # scratch of the normal-force pass
+R_MU_D = next(_rows)  # μ_d of each node (friction.intervals; the scalar everywhere without them)
+R_SRATIO = next(_rows)  # μ_s,i / P_MU_S (exactly 1.0 with one factor)
+R_RIGID = next(_rows)  # L_e²·c_e/δ per element at column e (engine._rigid_measure)
 # factorisations: the factored matrix (lower, diag, upper) and its factors
 FACTOR_ROWS = 6
 F_L, F_D, F_U, F_IB, F_H, F_G = range(FACTOR_ROWS)
@@ -221,7 +224,7 @@ S_BOT_F = 51  # the bottom condition's force on the bottom node, N (+ downhole)
 S_BOT_TQ = 52  # its torque resisting the bottom node's rotation, N·m
 P_HOLD_AX = 20
 P_HOLD_TO = 21
-P_MU_D = 22
+P_MU_D = 22  # unused: μ_d is per node (R_MU_D)
 P_MU_S = 23
 P_VSTICK = 24
 P_FRICTION = 25
@@ -455,12 +458,17 @@ def normal_force(nodes: FloatArray, pieces: FloatArray, index: IntArray, i: int,
 
 @numba.njit(cache=True, nogil=True)
 def factorize(f: FloatArray, lo: FloatArray, di: FloatArray, up: FloatArray) -> None:
-    """LU of the tri-diagonal (lo, di, up) into ``f`` (rows F_*) for :func:`substitute`, from the first change.
+    """Twisted LU of the tri-diagonal (lo, di, up) into ``f`` (rows F_*) for :func:`substitute`.
 
-    Thomas: ``β₀ = d₀``, ``β_i = d_i − l_i·c_{i−1}``, ``c_i = u_i/β_i``, stored as
-    ``1/β_i`` (F_IB), ``h_i = −l_i/β_i`` (F_H) and ``g_i = −c_i`` (F_G), so that the
-    substitutions are ``y_i = r_i·(1/β_i) + h_i·y_{i−1}`` and ``x_i = y_i + g_i·x_{i+1}``.
-    β_i depends only on rows ≤ i: the rows above the first changed one are kept.
+    Eliminated from both ends towards the middle row k = n//2 (two independent
+    recurrences, so the substitutions run two chains per system).  Top rows
+    i < k: ``β₀ = d₀``, ``β_i = d_i − l_i·c_{i−1}``, ``c_i = u_i/β_i``; bottom rows
+    i > k: ``γ_{n−1} = d_{n−1}``, ``γ_i = d_i − u_i·e_{i+1}``, ``e_i = l_i/γ_i``; the middle
+    ``β_k = d_k − l_k·c_{k−1} − u_k·e_{k+1}``.  Stored as reciprocals and negated ratios
+    (F_IB = 1/β or 1/γ; F_H = −l/β above, −u/γ below; F_G = −c above, −e below; at k
+    F_H = −l_k/β_k, F_G = −u_k/β_k), so the substitutions are multiply-adds.  A top
+    pivot depends only on the rows above it and a bottom one on the rows below:
+    only the rows between the first and the last change and the middle are redone.
     """
     n = di.size
     first = n
@@ -470,18 +478,35 @@ def factorize(f: FloatArray, lo: FloatArray, di: FloatArray, up: FloatArray) -> 
             break
     if first == n:
         return
-    for i in range(first, n):
+    final = first
+    for i in range(n - 1, first, -1):
+        if lo[i] != f[F_L, i] or di[i] != f[F_D, i] or up[i] != f[F_U, i]:
+            final = i
+            break
+    for i in range(first, final + 1):
         f[F_L, i] = lo[i]
         f[F_D, i] = di[i]
         f[F_U, i] = up[i]
-    c_prev = -f[F_G, first - 1] if first > 0 else 0.0
-    for i in range(first, n):
-        beta = di[i] - lo[i] * c_prev if i > 0 else di[0]
-        c = up[i] / beta
-        f[F_IB, i] = 1.0 / beta
-        f[F_H, i] = -lo[i] / beta
-        f[F_G, i] = -c
-        c_prev = c
+    k = n // 2
+    ib, h, g = f[F_IB], f[F_H], f[F_G]
+    for i in range(first, k):  # top: c_{i−1} = −g_{i−1}
+        beta = di[i] + lo[i] * g[i - 1] if i > 0 else di[0]
+        ib[i] = 1.0 / beta
+        h[i] = -lo[i] * ib[i]
+        g[i] = -up[i] * ib[i]
+    for i in range(final, k, -1):  # bottom: e_{i+1} = −g_{i+1}
+        gamma = di[i] + up[i] * g[i + 1] if i < n - 1 else di[n - 1]
+        ib[i] = 1.0 / gamma
+        h[i] = -up[i] * ib[i]
+        g[i] = -lo[i] * ib[i]
+    beta = di[k]
+    if k > 0:
+        beta += lo[k] * g[k - 1]
+    if k < n - 1:
+        beta += up[k] * g[k + 1]
+    ib[k] = 1.0 / beta
+    h[k] = -lo[k] * ib[k]
+    g[k] = -up[k] * ib[k]
 
 
 @numba.njit(cache=True, nogil=True)
@@ -639,7 +664,7 @@ def assemble_axial(nodes: FloatArray, s: FloatArray, surface_position: float) ->
     a_l, a_d, a_u, rhs_u = nodes[R_A_L], nodes[R_A_D], nodes[R_A_U], nodes[R_RHS_U]
     stuck, stick_u, direction, normal = nodes[R_STUCK], nodes[R_STICK_U], nodes[R_DIR_AX], nodes[R_NORMAL]
     hold = s[P_HOLD_AX]
-    mu = s[P_MU_D]
+    mu = nodes[R_MU_D]
     friction = s[P_FRICTION] != 0.0
     n1 = di.size
     for i in range(n1):
@@ -648,10 +673,12 @@ def assemble_axial(nodes: FloatArray, s: FloatArray, surface_position: float) ->
         up[i] = a_u[i]
         rhs[i] = rhs_u[i]
     _special_patch(s, lo, di, up, rhs, nodes[R_RADD])
+    if friction:  # friction of the sliding nodes, then the holds (the order of version 1)
+        for i in range(n1):
+            if stuck[i] == 0.0:
+                rhs[i] = rhs[i] - mu[i] * normal[i] * direction[i]
     for i in range(n1):
         r = rhs[i]
-        if friction and stuck[i] == 0.0:
-            r = r - mu * normal[i] * direction[i]
         if stuck[i] != 0.0 and i > 0 and not (i == n1 - 1 and not math.isnan(s[S_BOT_AX])):
             di[i] += hold
             r = r + hold * stick_u[i]
@@ -678,7 +705,7 @@ def assemble_torsion(nodes: FloatArray, s: FloatArray, d0: float, bit_damping: f
     stuck, stick_t, direction, normal = nodes[R_STUCK], nodes[R_STICK_T], nodes[R_DIR_TAN], nodes[R_NORMAL]
     radius, active = nodes[R_RADIUS], nodes[R_ACTIVE]
     hold = s[P_HOLD_TO]
-    mu = s[P_MU_D]
+    mu = nodes[R_MU_D]
     friction = s[P_FRICTION] != 0.0
     n1 = di.size
     last = n1 - 1
@@ -687,7 +714,7 @@ def assemble_torsion(nodes: FloatArray, s: FloatArray, d0: float, bit_damping: f
         di[i] = t_d[i]
         r = rhs_t[i]
         if friction and stuck[i] == 0.0:
-            r = r - mu * normal[i] * radius[i] * direction[i]
+            r = r - mu[i] * normal[i] * radius[i] * direction[i]
         rhs[i] = r
     if s[S_TD_LIMIT] != 0.0:
         rhs[0] += s[S_TD_SIGN] * s[P_LIMIT]
@@ -751,24 +778,29 @@ def stick_slip(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatArra
 
 @numba.njit(cache=True, nogil=True)
 def slipping_runs(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatArray) -> bool:
-    """Breakaway of stuck runs (model.md §4 "Mesh independence", engine.py docstring); True if one slipped.
+    """Breakaway of stuck runs cut into rigid pieces (model.md §4 "Mesh independence", engine.py); True if one slipped.
 
     A run is a maximal set of consecutive nodes stuck before this step that the
     string holds together: every element between them, except a jar in free
-    travel or an accelerator on its spring.  It is loaded by the sums of its
-    hold reactions ``F = Σ K_hold·(u_stick − u)``, ``T = Σ K_hold,r·(θ_stick − θ)``
-    and holds them by static friction μ_s·N_i at radius r_i; as one body it slips when
+    travel or an accelerator on its spring.  It is cut, from its top, into
+    pieces no longer than the transfer length of its contacts: a new piece
+    starts where ``Σ_e sqrt(μ_s·n_e·L_e²·c_e/δ)`` (R_RIGID; n_e the mean held
+    normal force per length of the element's two nodes) passes a whole number.
+    A piece is loaded by the sums of its hold reactions ``F = Σ K_hold·(u_stick − u)``,
+    ``T = Σ K_hold,r·(θ_stick − θ)`` and slips when
 
-        sqrt(F² + (T/r̄)²) > μ_s·Σ N_i,    r̄ = Σ N_i·r_i / Σ N_i
+        sqrt(F² + (T/r̄)²) > μ_s·Σ ρ_i·N_i,    r̄ = Σ ρ_i·N_i·r_i / Σ ρ_i·N_i
 
-    (r̄ the plain mean radius where ΣN = 0), and each of its nodes then slides
-    in the direction ``−(F, T·r_i/r̄²)`` normalised.  Sums run in node order
-    from 0 (the arithmetic of numpy's bincount in version 1).
+    (ρ_i = μ_s,i/μ_s, R_SRATIO; r̄ the plain mean radius where Σρ·N = 0); its
+    nodes then slide in the direction ``−(F, T·r_i/r̄²)`` normalised (none if
+    that is zero).  The arithmetic of stickslip._slipping_pieces (main's
+    engine), without its allocations: a piece is decided when it ends.
     """
     stuck, stuck_now = nodes[R_STUCK], nodes[R_STUCK_NOW]
     stick_u, stick_t = nodes[R_STICK_U], nodes[R_STICK_T]
     d_ax, d_tan, normal = nodes[R_DIR_AX], nodes[R_DIR_TAN], nodes[R_NORMAL]
     radius, active = nodes[R_RADIUS], nodes[R_ACTIVE]
+    ratio, rigid, node_length = nodes[R_SRATIO], nodes[R_RIGID], nodes[R_NODE_LEN]
     hold, hold_t, mu_s = s[P_HOLD_AX], s[P_HOLD_TO], s[P_MU_S]
     reference = s[P_FAST] == 0.0
     n1 = u.size
@@ -783,39 +815,55 @@ def slipping_runs(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatA
         if stuck[i] == 0.0 or stuck_now[i] != 0.0:
             i += 1
             continue
-        first = i
-        force = 0.0
-        torque = 0.0
-        total_normal = 0.0
-        moment = 0.0
-        radii = 0.0
-        while True:
-            force += hold * (stick_u[i] - u[i])
-            torque += hold_t * (stick_t[i] - theta[i]) * active[i]
-            total_normal += normal[i]
-            moment += normal[i] * radius[i]
-            radii += radius[i]
-            nxt = i + 1
-            if nxt >= n1 or stuck[nxt] == 0.0 or stuck_now[nxt] != 0.0 or i == cut_jar or i == cut_acc:
+        along = 0.0  # a new run
+        piece = 0.0
+        while True:  # the pieces of this run
+            first = i
+            force = 0.0
+            torque = 0.0
+            held_normal = 0.0
+            moment = 0.0
+            radii = 0.0
+            ends_run = False
+            while True:
+                force += hold * (stick_u[i] - u[i])
+                torque += hold_t * (stick_t[i] - theta[i]) * active[i]
+                held = ratio[i] * normal[i]
+                held_normal += held
+                moment += held * radius[i]
+                radii += radius[i]
+                nxt = i + 1
+                if nxt >= n1 or stuck[nxt] == 0.0 or stuck_now[nxt] != 0.0 or i == cut_jar or i == cut_acc:
+                    ends_run = True
+                    break
+                per_length_above = held / node_length[i] if node_length[i] > 0.0 else 0.0
+                held_next = ratio[nxt] * normal[nxt]
+                per_length = held_next / node_length[nxt] if node_length[nxt] > 0.0 else 0.0
+                n_element = max(0.5 * (per_length_above + per_length), 0.0)
+                along += math.sqrt(mu_s * n_element * rigid[i])
+                i = nxt
+                if math.floor(along) != piece:
+                    piece = math.floor(along)
+                    break  # node nxt starts the next piece of the same run
+            last = i if ends_run else i - 1
+            if ends_run:
+                i += 1
+            if held_normal > 0.0:
+                r_mean = moment / held_normal
+            else:
+                r_mean = radii / (last - first + 1)
+            tangential = torque / r_mean if r_mean > 0.0 else 0.0
+            if _hypot(force, tangential, reference) > mu_s * held_normal:
+                changed = True
+                for k in range(first, last + 1):
+                    axial = -force
+                    tan = -tangential * radius[k] / r_mean if r_mean > 0.0 else 0.0
+                    norm = _hypot(axial, tan, reference)
+                    stuck[k] = 0.0
+                    d_ax[k] = axial / norm if norm > 0.0 else 0.0
+                    d_tan[k] = tan / norm if norm > 0.0 else 0.0
+            if ends_run:
                 break
-            i = nxt
-        last = i
-        i += 1
-        r_mean = moment / total_normal if total_normal > 0 else 0.0
-        if not r_mean > 0.0:
-            r_mean = radii / (last - first + 1)
-        tangential = torque / r_mean if r_mean > 0 else 0.0
-        if not _hypot(force, tangential, reference) > mu_s * total_normal:
-            continue
-        changed = True
-        for k in range(first, last + 1):
-            axial = -force
-            tan = -(tangential * radius[k] / r_mean) if r_mean > 0 else -0.0
-            norm = _hypot(axial, tan, reference)
-            safe = norm if norm > 0.0 else 1.0
-            stuck[k] = 0.0
-            d_ax[k] = axial / safe
-            d_tan[k] = tan / safe
     return changed
 
 
@@ -1225,9 +1273,13 @@ def prepare_matrices(nodes: FloatArray, s: FloatArray, w: FloatArray, bit_dampin
     s[S_DIRTY] = 0.0
 
 
-@numba.njit(cache=True, nogil=True, fastmath=FAST_MATH)
+@numba.njit(cache=True, nogil=True)
 def history_fast(nodes: FloatArray, index: IntArray, s: FloatArray) -> None:
-    """The step's fixed right-hand sides: ``W − Σ_k α_k·u_{j−k}`` and ``−Σ_k τ_k·θ_{j−k}``."""
+    """The step's fixed right-hand sides: ``W − Σ_k α_k·u_{j−k}`` and ``−Σ_k τ_k·θ_{j−k}`` (with β·K damping).
+
+    Not ``fastmath``: it calls :func:`_band_product`, which the exact path shares (numba would keep
+    the first caller's flags for it, see :func:`element_tension_special`).
+    """
     x1 = nodes[R_U + index[I_RING_U]]
     x2 = nodes[R_U + index[I_RING_U + 1]]
     x3 = nodes[R_U + index[I_RING_U + 2]]
@@ -1312,17 +1364,17 @@ def normal_fast(nodes: FloatArray, slots: FloatArray, extra: FloatArray, s: Floa
         return 0.0
     stuck, d_ax, d_tan = nodes[R_STUCK], nodes[R_DIR_AX], nodes[R_DIR_TAN]
     radius, active = nodes[R_RADIUS], nodes[R_ACTIVE]
-    mu = s[P_MU_D]
+    mu = nodes[R_MU_D]
     ma, mt = s[S_MARGIN_A], s[S_MARGIN_T]
-    if not (ma > 0.0 and (mt > 0.0 or s[P_ROTATION] == 0.0) and mu > 0.0):
+    if not (ma > 0.0 and (mt > 0.0 or s[P_ROTATION] == 0.0)):
         for i in range(n1):
             normal[i] = acc[i]
         return 1.0
-    limit_a = tol * ma / mu  # |ΔN·d_ax| below this moves u by less than tol
-    limit_t = tol * mt / mu if s[P_ROTATION] != 0.0 else math.inf
+    limit_a = tol * ma  # |μ_d·ΔN·d_ax| below this moves u by less than tol
+    limit_t = tol * mt if s[P_ROTATION] != 0.0 else math.inf
     beyond = 0.0
     for i in range(n1):
-        dn = (acc[i] - normal[i]) * (1.0 - stuck[i])
+        dn = mu[i] * (acc[i] - normal[i]) * (1.0 - stuck[i])
         beyond += 1.0 if abs(dn * d_ax[i]) >= limit_a else 0.0
         beyond += 1.0 if abs(dn * d_tan[i] * radius[i] * active[i]) >= limit_t else 0.0
     for i in range(n1):
@@ -1346,7 +1398,8 @@ def rhs_fast(nodes: FloatArray, index: IntArray, s: FloatArray, inline_history: 
     a1, a2, a3, g, hist = nodes[R_AL1], nodes[R_AL2], nodes[R_AL3], nodes[R_GRAVITY], nodes[R_HIST_A]
     hc, rhs = nodes[R_HC_A], nodes[R_RHS]
     normal, stuck, d_ax, d_tan = nodes[R_NORMAL], nodes[R_STUCK], nodes[R_DIR_AX], nodes[R_DIR_TAN]
-    mu = s[P_MU_D] if s[P_FRICTION] != 0.0 else 0.0
+    mu = nodes[R_MU_D]
+    friction = s[P_FRICTION] != 0.0
     n1 = x1.size
     if inline_history:
         for i in range(n1):
@@ -1354,9 +1407,9 @@ def rhs_fast(nodes: FloatArray, index: IntArray, s: FloatArray, inline_history: 
     else:
         for i in range(n1):
             rhs[i] = hist[i] + hc[i]
-    if mu != 0.0:
+    if friction:
         for i in range(n1):
-            rhs[i] -= mu * normal[i] * d_ax[i] * (1.0 - stuck[i])
+            rhs[i] -= mu[i] * normal[i] * d_ax[i] * (1.0 - stuck[i])
     if s[P_ROTATION] == 0.0:
         return
     y1 = nodes[R_T + index[I_RING_T]]
@@ -1371,55 +1424,147 @@ def rhs_fast(nodes: FloatArray, index: IntArray, s: FloatArray, inline_history: 
     else:
         for i in range(n1):
             rr[i] = hist_t[i] + hct[i]
-    if mu != 0.0:
+    if friction:
         for i in range(n1):
-            rr[i] -= mu * normal[i] * radius[i] * d_tan[i] * (1.0 - stuck[i]) * active[i]
+            rr[i] -= mu[i] * normal[i] * radius[i] * d_tan[i] * (1.0 - stuck[i]) * active[i]
 
 
 @numba.njit(cache=True, nogil=True, fastmath=FAST_MATH)
+def _twisted_one(f: FloatArray, r: FloatArray, x: FloatArray) -> None:
+    """:func:`substitute` for one system."""
+    n = r.size
+    k = n // 2
+    top, bottom = k, n - 1 - k
+    ib, h, g = f[F_IB], f[F_H], f[F_G]
+    common = min(top, bottom)
+    y = 0.0
+    z = 0.0
+    for j in range(common):
+        m = n - 1 - j
+        y = r[j] * ib[j] + h[j] * y
+        x[j] = y
+        z = r[m] * ib[m] + h[m] * z
+        x[m] = z
+    for i in range(common, top):
+        y = r[i] * ib[i] + h[i] * y
+        x[i] = y
+    for j in range(common, bottom):
+        m = n - 1 - j
+        z = r[m] * ib[m] + h[m] * z
+        x[m] = z
+    xk = r[k] * ib[k] + (h[k] * y if top > 0 else 0.0) + (g[k] * z if bottom > 0 else 0.0)
+    x[k] = xk
+    up = xk
+    down = xk
+    for j in range(1, common + 1):
+        i = k - j
+        m = k + j
+        up = x[i] + g[i] * up
+        x[i] = up
+        down = x[m] + g[m] * down
+        x[m] = down
+    for j in range(common + 1, top + 1):
+        i = k - j
+        up = x[i] + g[i] * up
+        x[i] = up
+    for j in range(common + 1, bottom + 1):
+        m = k + j
+        down = x[m] + g[m] * down
+        x[m] = down
+
+
+@numba.njit(cache=True, nogil=True, fastmath=FAST_MATH)
+def _twisted_two(fa: FloatArray, ra: FloatArray, xa: FloatArray, ft: FloatArray, rt: FloatArray,
+                 xt: FloatArray) -> None:
+    """:func:`substitute` for two systems of the same size in the same loops (four recurrences)."""
+    n = ra.size
+    k = n // 2
+    top, bottom = k, n - 1 - k
+    iba, ha, ga = fa[F_IB], fa[F_H], fa[F_G]
+    ibt, ht, gt = ft[F_IB], ft[F_H], ft[F_G]
+    common = min(top, bottom)
+    ya = 0.0
+    za = 0.0
+    yt = 0.0
+    zt = 0.0
+    for j in range(common):
+        m = n - 1 - j
+        ya = ra[j] * iba[j] + ha[j] * ya
+        xa[j] = ya
+        za = ra[m] * iba[m] + ha[m] * za
+        xa[m] = za
+        yt = rt[j] * ibt[j] + ht[j] * yt
+        xt[j] = yt
+        zt = rt[m] * ibt[m] + ht[m] * zt
+        xt[m] = zt
+    for i in range(common, top):
+        ya = ra[i] * iba[i] + ha[i] * ya
+        xa[i] = ya
+        yt = rt[i] * ibt[i] + ht[i] * yt
+        xt[i] = yt
+    for j in range(common, bottom):
+        m = n - 1 - j
+        za = ra[m] * iba[m] + ha[m] * za
+        xa[m] = za
+        zt = rt[m] * ibt[m] + ht[m] * zt
+        xt[m] = zt
+    xa[k] = ra[k] * iba[k] + (ha[k] * ya if top > 0 else 0.0) + (ga[k] * za if bottom > 0 else 0.0)
+    xt[k] = rt[k] * ibt[k] + (ht[k] * yt if top > 0 else 0.0) + (gt[k] * zt if bottom > 0 else 0.0)
+    ua = xa[k]
+    da = xa[k]
+    ut = xt[k]
+    dt_ = xt[k]
+    for j in range(1, common + 1):
+        i = k - j
+        m = k + j
+        ua = xa[i] + ga[i] * ua
+        xa[i] = ua
+        da = xa[m] + ga[m] * da
+        xa[m] = da
+        ut = xt[i] + gt[i] * ut
+        xt[i] = ut
+        dt_ = xt[m] + gt[m] * dt_
+        xt[m] = dt_
+    for j in range(common + 1, top + 1):
+        i = k - j
+        ua = xa[i] + ga[i] * ua
+        xa[i] = ua
+        ut = xt[i] + gt[i] * ut
+        xt[i] = ut
+    for j in range(common + 1, bottom + 1):
+        m = k + j
+        da = xa[m] + ga[m] * da
+        xa[m] = da
+        dt_ = xt[m] + gt[m] * dt_
+        xt[m] = dt_
+
+
+@numba.njit(cache=True, nogil=True)
 def substitute(fa: FloatArray, ra: FloatArray, xa: FloatArray, ft: FloatArray, rt: FloatArray,
                xt: FloatArray, both: bool) -> None:
-    """The Thomas substitutions with the stored reciprocals, both systems in the same loops.
+    """The substitutions of the twisted factorisation (:func:`factorize`) of one system or (``both``) two.
 
-    ``y_i = R_i/β_i − (l_i/β_i)·y_{i−1}`` then ``x_i = y_i − c_i·x_{i+1}``: one
-    multiply-add per row on each recurrence's critical path, the two systems'
-    recurrences independent (they overlap), three loads per row and system.
+    Inwards: ``y_i = R_i/β_i − (l_i/β_i)·y_{i−1}`` from the top and ``z_i = R_i/γ_i −
+    (u_i/γ_i)·z_{i+1}`` from the bottom, then the middle row, then outwards ``x_i =
+    y_i − c_i·x_{i+1}`` and ``x_i = z_i − e_i·x_{i−1}``: one multiply-add per row on each
+    recurrence's critical path, two recurrences per system in flight (four for
+    two systems), so their latencies overlap; three loads per row.
     """
-    n = ra.size
-    iba, ha, ga = fa[F_IB], fa[F_H], fa[F_G]
-    y = 0.0
-    if not both:
-        for i in range(n):
-            y = ra[i] * iba[i] + ha[i] * y
-            xa[i] = y
-        for i in range(n - 2, -1, -1):
-            y = xa[i] + ga[i] * y
-            xa[i] = y
-        return
-    ibt, ht, gt = ft[F_IB], ft[F_H], ft[F_G]
-    z = 0.0
-    for i in range(n):
-        y = ra[i] * iba[i] + ha[i] * y
-        xa[i] = y
-        z = rt[i] * ibt[i] + ht[i] * z
-        xt[i] = z
-    for i in range(n - 2, -1, -1):
-        y = xa[i] + ga[i] * y
-        xa[i] = y
-        z = xt[i] + gt[i] * z
-        xt[i] = z
+    if both:
+        _twisted_two(fa, ra, xa, ft, rt, xt)
+    else:
+        _twisted_one(fa, ra, xa)
 
 
-@numba.njit(cache=True, nogil=True, fastmath=FAST_MATH)
-def forces_fast(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatArray, rotation: bool) -> float:
-    """Element tension and torque of the new iterate; returns Σ(u − u) + Σ(θ − θ) (NaN if any is not finite)."""
-    k, tension = nodes[R_K_AX], nodes[R_TENSION]
-    n = u.size - 1
-    check = 0.0
-    for e in range(n):
-        tension[e] = k[e] * (u[e + 1] - u[e])
-    for i in range(n + 1):
-        check += u[i] - u[i]
+@numba.njit(cache=True, nogil=True)
+def element_tension_special(nodes: FloatArray, s: FloatArray, u: FloatArray) -> None:
+    """The jar's and the accelerator's tension by their mode, ``k_mode·e + r0`` (after :func:`forces_fast`).
+
+    Not inside a ``fastmath`` function: numba compiles a callee with its first
+    caller's flags and keeps that version, so jar_linearisation called from a
+    fast loop would hand the exact path a contracted (FMA) version.
+    """
+    tension = nodes[R_TENSION]
     e = int(s[P_JAR_E])
     if e >= 0 and s[S_JAR_STATE] != JAR_NONE:
         k_mode, r0 = jar_linearisation(s)
@@ -1428,6 +1573,19 @@ def forces_fast(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatArr
     if e >= 0:
         k_mode, r0 = accelerator_linearisation(s, s[S_ACCEL])
         tension[e] = k_mode * (u[e + 1] - u[e]) + r0
+
+
+@numba.njit(cache=True, nogil=True, fastmath=FAST_MATH)
+def forces_fast(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatArray, rotation: bool) -> float:
+    """Element tension and torque of the new iterate (the jar and accelerator: :func:`element_tension_special`);
+    returns Σ(u − u) + Σ(θ − θ) (NaN if any is not finite)."""
+    k, tension = nodes[R_K_AX], nodes[R_TENSION]
+    n = u.size - 1
+    check = 0.0
+    for e in range(n):
+        tension[e] = k[e] * (u[e + 1] - u[e])
+    for i in range(n + 1):
+        check += u[i] - u[i]
     if rotation:
         kt, torque = nodes[R_K_TO], nodes[R_TORQUE]
         for e in range(n):
@@ -1537,6 +1695,8 @@ def iterate_fast(nodes: FloatArray, slots: FloatArray, extra: FloatArray, index:
         substitute(nodes[R_FAX:R_FAX + FACTOR_ROWS], nodes[R_RHS], u_next,
                    nodes[R_FTO:R_FTO + FACTOR_ROWS], nodes[R_RHS_R], th_next, rotation)
         check = forces_fast(nodes, s, u_next, th_next, rotation)
+        if s[P_JAR_E] >= 0 or s[P_ACC_E] >= 0:
+            element_tension_special(nodes, s, u_next)
         if not math.isfinite(check):
             for i in range(n1):
                 if not (math.isfinite(u_next[i]) and math.isfinite(th_next[i])):
