@@ -68,14 +68,12 @@ from rosbags.rosbag2.metadata import dump_qos_v9
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from athena_ros.errors import BagError
-from athena_ros.ros import topics
-from athena_ros.ros.topics import QosKind, TopicSpec
+from athena_ros.twin import topics
+from athena_ros.twin.topics import QosKind, TopicSpec
 
 if TYPE_CHECKING:
     from rosbags.typesys.store import Typestore
 
-    from athena_ros.model.config import Scenario
-    from athena_ros.simulate import SimulationResult
 
 __all__ = [
     "SCENARIO_RECORD",
@@ -84,14 +82,12 @@ __all__ = [
     "BagStream",
     "BagTruncatedWarning",
     "BagWriter",
-    "DiagnosticEntry",
     "ScenarioRecord",
     "bag_files",
     "bag_topics",
     "iter_bag",
     "recorded_scenario",
     "clock",
-    "diagnostic_array",
     "float64",
     "float64_array",
     "qos_profiles",
@@ -101,8 +97,8 @@ __all__ = [
     "register_schema",
     "scan_bag",
     "string",
+    "time_msg",
     "typestore",
-    "write_simulation_bag",
 ]
 
 #: rosbag2 metadata format version written (Jazzy).
@@ -146,48 +142,22 @@ def float64_array(values: Sequence[float] | np.ndarray, label: str = "md") -> An
     return types[topics.FLOAT64_ARRAY](layout=layout, data=data)
 
 
-def _time(stamp_ns: int) -> Any:
+def time_msg(stamp_ns: int) -> Any:
     sec, nanosec = divmod(int(stamp_ns), NS)
     return typestore().types["builtin_interfaces/msg/Time"](sec=sec, nanosec=nanosec)
 
 
 def clock(stamp_ns: int) -> Any:
     """rosgraph_msgs/msg/Clock at ``stamp_ns``."""
-    return typestore().types[topics.CLOCK](clock=_time(stamp_ns))
-
-
-class DiagnosticEntry(NamedTuple):
-    """One diagnostic_msgs/DiagnosticStatus: level 0 OK, 1 WARN, 2 ERROR, 3 STALE."""
-
-    level: int
-    name: str
-    message: str
-    values: Mapping[str, str]
-    hardware_id: str = "athena_twin"
-
-
-def diagnostic_array(stamp_ns: int, entries: Iterable[DiagnosticEntry]) -> Any:
-    """diagnostic_msgs/msg/DiagnosticArray of ``entries``."""
-    types = typestore().types
-    header = types["std_msgs/msg/Header"](stamp=_time(stamp_ns), frame_id="")
-    status = [
-        types["diagnostic_msgs/msg/DiagnosticStatus"](
-            level=int(e.level),
-            name=e.name,
-            message=e.message,
-            hardware_id=e.hardware_id,
-            values=[types["diagnostic_msgs/msg/KeyValue"](key=k, value=v) for k, v in e.values.items()],
-        )
-        for e in entries
-    ]
-    return types[topics.DIAGNOSTIC_ARRAY](header=header, status=status)
+    return typestore().types[topics.CLOCK](clock=time_msg(stamp_ns))
 
 
 def qos_profiles(kind: QosKind) -> list[Qos]:
     """The offered QoS a bag records for a topic of ``kind`` (as rosbag2 does, one profile)."""
-    reliability = QosReliability.BEST_EFFORT if kind is QosKind.SENSOR else QosReliability.RELIABLE
-    durability = QosDurability.TRANSIENT_LOCAL if kind is QosKind.LATCHED else QosDurability.VOLATILE
-    depth = 1 if kind is QosKind.LATCHED else 10
+    policy = topics.QOS[kind]  # the one QoS table
+    reliability = QosReliability.RELIABLE if policy.reliable else QosReliability.BEST_EFFORT
+    durability = QosDurability.TRANSIENT_LOCAL if policy.transient_local else QosDurability.VOLATILE
+    depth = policy.recorded_depth
     return [
         Qos(
             history=QosHistory.KEEP_LAST,
@@ -1346,72 +1316,3 @@ def recorded_scenario(path: str | os.PathLike[str], *, strict: bool = True) -> S
         except _READ_ERRORS:
             continue
     return None
-
-
-# --------------------------------------------------------------------------- simulated runs
-
-
-def write_simulation_bag(
-    result: SimulationResult,
-    path: str | os.PathLike[str],
-    *,
-    downhole_node: int | None = None,
-    scenario: Scenario | None = None,
-) -> Path:
-    """Write a simulation as the live node's topics (scenario.md ``run/``); stamps are sim time.
-
-    The scenario file (``scenario.source``) is recorded (:class:`ScenarioRecord`), so ``athena replay
-    run/`` needs no ``--scenario``.  One message per output sample on every sample output, the commanded
-    surface motion on ``surface/winch/velocity`` (and ``surface/top_drive/speed``
-    where the run rotates), and ``string/md`` once at t = 0.  The downhole
-    probe is ``downhole_node``, else the default of
-    :func:`athena_ros.ros.twin.default_downhole_node` (needs ``scenario``),
-    else the bottom node.
-    """
-    from athena_ros.ros.twin import default_downhole_node, jar_state_text
-
-    node_md = np.asarray(result.node_md, dtype=float)
-    if downhole_node is None:
-        sc = scenario if scenario is not None else getattr(result, "scenario", None)
-        downhole_node = default_downhole_node(sc, node_md) if sc is not None else node_md.size - 1
-    times = np.asarray(result.time, dtype=float)
-    stamps = np.rint(times * NS).astype(np.int64)
-    tension = np.asarray(result.tension_profile, dtype=float)
-    torque = np.asarray(result.torque_profile, dtype=float)
-    ch = result.channels
-    velocity = np.asarray(result.surface_velocity, dtype=float)
-    rotary = result.surface_rotary_speed
-    rotary_arr = None if rotary is None else np.asarray(rotary, dtype=float)
-    rotating = rotary_arr is not None and bool(np.any(np.isfinite(rotary_arr)))
-    jar_states = ch.get("jar.state")
-    hookload = np.asarray(ch["hookload"], dtype=float)
-    surface_torque = np.asarray(ch["surface_torque"], dtype=float)
-    jar_force = np.asarray(ch["jar.force"], dtype=float) if "jar.force" in ch else np.zeros_like(times)
-    # The bottom probe's values (README "What each probe reports"): the bottom's applied load.
-    bottom_torque = np.asarray(ch["bottom.torque"], dtype=float) if "bottom.torque" in ch else torque[:, -1]
-    downhole_tension = tension[:, downhole_node]
-    if downhole_node == node_md.size - 1 and "bottom.tension" in ch:
-        downhole_tension = np.asarray(ch["bottom.tension"], dtype=float)
-    out = Path(path)
-    sc_used = scenario if scenario is not None else getattr(result, "scenario", None)
-    source = getattr(sc_used, "source", None)
-    record = ScenarioRecord.read(source) if source is not None and Path(source).is_file() else None
-    with BagWriter(out, flush_interval=math.inf, custom_data={"source": "athena simulate"}, scenario=record) as bag:
-        inputs = [topics.WINCH_VELOCITY] + ([topics.TOP_DRIVE_SPEED] if rotating else [])
-        bag.add_topics(inputs)
-        bag.add_topics(topics.SAMPLE_OUTPUTS + (topics.STRING_MD,))
-        bag.write(topics.STRING_MD.bag_name, int(stamps[0]) if stamps.size else 0, float64_array(node_md))
-        for k, stamp in enumerate(stamps.tolist()):
-            bag.write(topics.WINCH_VELOCITY.bag_name, stamp, float64(velocity[k]))
-            if rotating and rotary_arr is not None and math.isfinite(rotary_arr[k]):
-                bag.write(topics.TOP_DRIVE_SPEED.bag_name, stamp, float64(rotary_arr[k]))
-            bag.write(topics.DOWNHOLE_TENSION.bag_name, stamp, float64(downhole_tension[k]))
-            bag.write(topics.DOWNHOLE_TORQUE.bag_name, stamp, float64(bottom_torque[k]))
-            bag.write(topics.HOOKLOAD_PREDICTED.bag_name, stamp, float64(hookload[k]))
-            bag.write(topics.TORQUE_PREDICTED.bag_name, stamp, float64(surface_torque[k]))
-            state = jar_state_text(jar_states[k]) if jar_states is not None else "none"
-            bag.write(topics.JAR_STATUS.bag_name, stamp, string(state))
-            bag.write(topics.JAR_FORCE.bag_name, stamp, float64(jar_force[k]))
-            bag.write(topics.STRING_TENSION.bag_name, stamp, float64_array(tension[k]))
-            bag.write(topics.STRING_TORQUE.bag_name, stamp, float64_array(torque[k]))
-    return out

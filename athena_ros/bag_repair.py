@@ -43,7 +43,7 @@ from rosbags.rosbag2.metadata import dump_qos_v9
 from athena_ros import bag as bags
 from athena_ros import outdir
 from athena_ros.errors import BagError, InputError
-from athena_ros.ros.topics import QosKind
+from athena_ros.twin.topics import QosKind
 
 __all__ = ["RepairReport", "repair_bag"]
 

@@ -22,11 +22,11 @@ from athena_ros.errors import AthenaError
 
 
 def _simulate(args: argparse.Namespace) -> int:
-    from athena_ros.bag import write_simulation_bag
     from athena_ros.outdir import output_folder, writing
     from athena_ros.output import write_plots, write_summary, write_timeseries
     from athena_ros.scenario import load_scenario
     from athena_ros.simulate import simulate
+    from athena_ros.twin.messages import write_simulation_bag
     from athena_ros.units import UnitSystem
 
     scenario = load_scenario(args.scenario)

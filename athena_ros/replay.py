@@ -4,7 +4,7 @@ No rclpy.  The messages of the bag are taken in log-time order; before each
 input the model is advanced (in whole steps of ``dt``, never skipping) to the
 input's time, then the input is received with the bag time as its stamp —
 exactly what the live node does with ``use_sim_time`` while ``athena play``
-plays the same bag (:mod:`athena_ros.ros.twin`).  Model time 0 is the bag's
+plays the same bag (:mod:`athena_ros.twin.core`).  Model time 0 is the bag's
 first message.  The run is deterministic and as fast as the engine goes.
 
 Bounded memory.  The bag is streamed (:func:`athena_ros.bag.iter_bag`: chunk
@@ -16,7 +16,7 @@ compared with the prediction at its time as soon as the next sample exists
 the plot keeps a min/max envelope of at most :data:`PLOT_BUCKETS` buckets per
 signal (:class:`Envelope`; every point while there are fewer).
 ``keep_samples=True`` (the default of :func:`replay_bag`, for the Python
-API and tests) also keeps every :class:`~athena_ros.ros.twin.Sample` and
+API and tests) also keeps every :class:`~athena_ros.run.Sample` and
 measurement in :class:`ReplayResult`; ``athena replay`` does not.
 
 Gaps.  A bag may have hours (or years, with a broken clock) of nothing
@@ -40,7 +40,7 @@ decoded is a :class:`~athena_ros.errors.BagError` naming the topic and time.
 Before the run the bag is read up to its first motion input (a bag without
 one is refused at once, not after stepping through it).
 ``surface/joint_states`` (sensor_msgs/JointState) is taken as the live node
-takes it (:mod:`athena_ros.ros.joint_states`): each of its inputs at its
+takes it (:mod:`athena_ros.twin.joint_states`): each of its inputs at its
 header stamp, the model stepped to that stamp (if before the bag time) first.
 
 It writes into ``OUT`` (``out_dir``), in the units of ``--units``
@@ -80,8 +80,10 @@ from athena_ros.errors import BagError, InputError
 from athena_ros.model.config import Scenario
 from athena_ros.outdir import writing
 from athena_ros.plottext import literal_text, plot_text
-from athena_ros.ros import joint_states, topics
-from athena_ros.ros.twin import NS, AlarmEvent, InputKind, Sample, TwinCore, TwinSettings
+from athena_ros.run import NS, Sample
+from athena_ros.twin import joint_states, topics
+from athena_ros.twin.core import AlarmEvent, InputKind, TwinCore, TwinSettings
+from athena_ros.twin.messages import write_sample
 from athena_ros.units import DISPLAY_UNITS, OUTPUT_UNITS, Quantity, UnitSystem
 
 _KIND_BY_TOPIC = {kind.topic: kind for kind in InputKind}
@@ -544,7 +546,7 @@ class _Run:
 
     def joint_state(self, m: bags.BagMessage) -> None:
         """``surface/joint_states``: its inputs at its header stamp, as the live node takes them
-        (:mod:`athena_ros.ros.joint_states`); a stamp before the bag time is stepped to first."""
+        (:mod:`athena_ros.twin.joint_states`); a stamp before the bag time is stepped to first."""
         found = joint_states.joint_state_inputs(bags.decode(m))
         stamp, _ = joint_states.effective_stamp(found.stamp_ns, m.timestamp_ns)
         for kind, value in found.values:
@@ -640,19 +642,6 @@ def _input_value(value: Any, message: bags.BagMessage) -> float:
 #: The twin core's alarm for skipped model time; in a replay the only skips are bag gaps.
 _SKIP_ALARM = "OVERRUN"
 _GAP_ALARM = "BAG GAP"
-
-
-def write_sample(writer: bags.BagWriter, s: Sample) -> None:
-    """One output sample on the sample topics (the live node writes the same)."""
-    stamp = s.stamp_ns
-    writer.write(topics.DOWNHOLE_TENSION.bag_name, stamp, bags.float64(s.downhole_tension))
-    writer.write(topics.DOWNHOLE_TORQUE.bag_name, stamp, bags.float64(s.downhole_torque))
-    writer.write(topics.HOOKLOAD_PREDICTED.bag_name, stamp, bags.float64(s.hookload))
-    writer.write(topics.TORQUE_PREDICTED.bag_name, stamp, bags.float64(s.surface_torque))
-    writer.write(topics.JAR_STATUS.bag_name, stamp, bags.string(s.jar_state))
-    writer.write(topics.JAR_FORCE.bag_name, stamp, bags.float64(s.jar_force))
-    writer.write(topics.STRING_TENSION.bag_name, stamp, bags.float64_array(s.tension))
-    writer.write(topics.STRING_TORQUE.bag_name, stamp, bags.float64_array(s.torque))
 
 
 # --------------------------------------------------------------------------- files

@@ -32,8 +32,15 @@ from numpy.typing import NDArray
 from athena_ros.model.config import Scenario
 from athena_ros.model.engine import Engine, Event, Snapshot, SurfaceCommand
 from athena_ros.model.timeline import profile_integral, profile_value, step_times
+from athena_ros.run import NS, Run, Sample
+from athena_ros.twin.messages import default_downhole_node
 
 FloatArray = NDArray[np.float64]
+
+#: Half-width of the central difference that estimates a position profile's velocity, s.
+VELOCITY_DIFFERENCE_STEP = 1e-6
+#: Wall-clock seconds between ``progress`` calls.
+PROGRESS_INTERVAL = 0.2
 
 #: rad/s → rev/min: one revolution is 2π rad, one minute 60 s (exact).
 RAD_PER_S_TO_RPM = 60.0 / (2.0 * math.pi)
@@ -70,6 +77,10 @@ class SimulationResult:
     surface_velocity: FloatArray  # commanded at each sample, m/s
     surface_rotary_speed: FloatArray  # commanded at each sample, rad/s
     events: list[Event] = field(default_factory=list)
+    #: The twin's ``downhole/tension`` and ``downhole/torque`` at each sample (run.Sample: node points).
+    downhole_node: int = 0
+    downhole_tension: FloatArray = field(default_factory=lambda: np.zeros(0))
+    downhole_torque: FloatArray = field(default_factory=lambda: np.zeros(0))
     steps: int = 0
     wall_seconds: float = 0.0
     nonconverged_steps: int = 0
@@ -97,11 +108,15 @@ class _Sampler:
         self.rows: list[Snapshot] = []
         self.velocity: list[float] = []
         self.rotary: list[float] = []
+        self.downhole_tension: list[float] = []
+        self.downhole_torque: list[float] = []
 
-    def add(self, snap: Snapshot, velocity: float, rotary: float) -> None:
+    def add(self, snap: Snapshot, sample: Sample, velocity: float, rotary: float) -> None:
         self.rows.append(snap)
         self.velocity.append(velocity)
         self.rotary.append(rotary)
+        self.downhole_tension.append(sample.downhole_tension)
+        self.downhole_torque.append(sample.downhole_torque)
 
     def channels(self) -> dict[str, NDArray]:  # type: ignore[type-arg]
         rows = self.rows
@@ -150,7 +165,10 @@ def simulate(
     progress: Callable[[float, float], None] | None = None,
     engine: Engine | None = None,
 ) -> SimulationResult:
-    """Run ``scenario`` from t = 0 to its duration; ``progress(t, duration)`` is called now and then."""
+    """Run ``scenario`` from t = 0 to its duration; ``progress(t, duration)`` is called now and then.
+
+    The stepping, cadence, statistics and events are :class:`athena_ros.run.Run`'s (the twin's too).
+    """
     engine = engine or Engine(scenario)
     solver = scenario.solver
     interval = solver.output_interval or solver.dt
@@ -158,12 +176,14 @@ def simulate(
     sampler = _Sampler(probe_names, engine.section_nodes())
     velocity_profile = scenario.surface.velocity
     position_profile = scenario.surface.position
+    node_md = np.asarray(engine.node_md, dtype=float)
+    run = Run(engine, output_interval=interval, downhole_node=default_downhole_node(scenario, node_md))
 
     def commanded_velocity(t: float) -> float:
         if velocity_profile is not None:
             return profile_value(velocity_profile, t)
         if position_profile is not None:
-            h = 1e-6
+            h = VELOCITY_DIFFERENCE_STEP
             return (profile_value(position_profile, t + h) - profile_value(position_profile, max(t - h, 0.0))) / (
                 t + h - max(t - h, 0.0)
             )
@@ -172,27 +192,25 @@ def simulate(
     def commanded_rotary(t: float) -> float:
         return profile_value(scenario.surface.rotary_speed, t) if scenario.surface.rotary_speed else 0.0
 
-    sampler.add(engine.snapshot(), commanded_velocity(0.0), commanded_rotary(0.0))
-    next_output = interval
+    def record(t: float) -> None:
+        sample = run.sample(stamp_ns=round(t * NS), model_time=t)
+        sampler.add(run.snapshot, sample, commanded_velocity(t), commanded_rotary(t))
+
+    record(0.0)
+    events: list[Event] = []
     start = wallclock.perf_counter()
     last_report = start
-    steps = 0
-    nonconverged = 0
-    max_iter = 0
     for t, dt in step_times(solver):
-        engine.step(dt, surface_command(scenario, t))
-        steps += 1
-        state = engine.state
-        max_iter = max(max_iter, state.iterations)
-        if not state.converged:
-            nonconverged += 1
-        if t >= next_output - 1e-6 * dt or (t >= solver.duration and t > sampler.rows[-1].time):
-            sampler.add(engine.snapshot(), commanded_velocity(t), commanded_rotary(t))
-            while next_output <= t + 1e-6 * dt:
-                next_output += interval
+        final = t >= solver.duration and t > sampler.rows[-1].time
+        step = run.step(dt, surface_command(scenario, t), time=t, final=final)
+        if step.error is not None:
+            raise step.error
+        events.extend(step.events)
+        if step.due:
+            record(t)
         if progress is not None:
             now = wallclock.perf_counter()
-            if now - last_report > 0.2:
+            if now - last_report > PROGRESS_INTERVAL:
                 progress(t, solver.duration)
                 last_report = now
     wall = wallclock.perf_counter() - start
@@ -200,11 +218,12 @@ def simulate(
         progress(solver.duration, solver.duration)
 
     rows = sampler.rows
+    stats = run.statistics
     warnings = []
-    if nonconverged:
+    if stats.nonconverged_steps:
         warnings.append(
-            f"{nonconverged} of {steps} steps did not converge within {solver.max_iterations} iterations "
-            f"(tolerance {solver.tolerance:g} m); see the 'iterations' and 'converged' channels"
+            f"{stats.nonconverged_steps} of {stats.steps} steps did not converge within {solver.max_iterations} "
+            f"iterations (tolerance {solver.tolerance:g} m); see the 'iterations' and 'converged' channels"
         )
     return SimulationResult(
         scenario=scenario,
@@ -217,10 +236,13 @@ def simulate(
         torque_profile=np.array([r.torque for r in rows]),
         surface_velocity=np.array(sampler.velocity),
         surface_rotary_speed=np.array(sampler.rotary),
-        events=list(engine.events),
-        steps=steps,
+        events=events,
+        downhole_node=run.downhole_node,
+        downhole_tension=np.array(sampler.downhole_tension),
+        downhole_torque=np.array(sampler.downhole_torque),
+        steps=stats.steps,
         wall_seconds=wall,
-        nonconverged_steps=nonconverged,
-        max_iterations=max_iter,
+        nonconverged_steps=stats.nonconverged_steps,
+        max_iterations=stats.max_iterations,
         warnings=warnings,
     )

@@ -3,7 +3,7 @@
 
     .venv/bin/python bench/bench_memory.py [--minutes 60] [--dt 0.001] [--elements 100] [--json out.json]
 
-Runs :class:`~athena_ros.ros.twin.TwinCore` (no ROS, no recording: the live
+Runs :class:`~athena_ros.twin.core.TwinCore` (no ROS, no recording: the live
 path's own state) on the demo jarring well (``config/bags/demo_wireline_jarring.yaml``)
 meshed into ``--elements`` elements, for ``--minutes`` of model time, as fast
 as it goes, the way the node drives it:
@@ -41,8 +41,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from athena_ros.model.config import Scenario  # noqa: E402
-from athena_ros.ros.twin import NS, InputKind, TwinCore, TwinSettings  # noqa: E402
 from athena_ros.scenario import load_scenario  # noqa: E402
+from athena_ros.twin.core import NS, InputKind, TwinCore, TwinSettings  # noqa: E402
 
 WELL = ROOT / "config" / "bags" / "demo_wireline_jarring.yaml"
 T0 = 1_704_067_200 * NS

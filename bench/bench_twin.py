@@ -38,8 +38,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from athena_ros.model import si  # noqa: E402
-from athena_ros.ros import topics  # noqa: E402
 from athena_ros.ros.testing import RosPeer, TwinProcess, diagnostic_values  # noqa: E402
+from athena_ros.twin import topics  # noqa: E402
 
 WELL = ROOT / "config" / "bags" / "demo_wireline_jarring.yaml"
 SPEED = 60 * si.FOOT / si.MINUTE  # m/s

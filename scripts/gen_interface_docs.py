@@ -1,9 +1,9 @@
 """Regenerate the tables of docs/interface.md from the code, so the ROS interface doc stays true.
 
 The tables between ``<!-- BEGIN GENERATED: NAME -->`` and ``<!-- END GENERATED: NAME -->``
-come from :mod:`athena_ros.ros.topics` (topics, message types, units, QoS kinds),
+come from :mod:`athena_ros.twin.topics` (topics, message types, units, QoS kinds),
 :func:`athena_ros.ros.node.qos_profile` (what each QoS kind is on the wire) and
-:mod:`athena_ros.ros.params` (parameters, types, defaults, ranges); the prose around
+:mod:`athena_ros.twin.params` (parameters, types, defaults, ranges); the prose around
 them is written by hand in docs/interface.md.  test/test_docs.py fails when the
 committed file differs from what this script writes.
 
@@ -19,8 +19,8 @@ import sys
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
-from athena_ros.ros import params, topics
-from athena_ros.ros.topics import QosKind, Role, TopicSpec
+from athena_ros.twin import params, topics
+from athena_ros.twin.topics import QosKind, Role, TopicSpec
 
 DOC = Path(__file__).resolve().parents[1] / "docs" / "interface.md"
 

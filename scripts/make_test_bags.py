@@ -32,9 +32,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from athena_ros import bag as bags  # noqa: E402
-from athena_ros.ros import topics  # noqa: E402
 from athena_ros.scenario import load_scenario  # noqa: E402
 from athena_ros.simulate import simulate  # noqa: E402
+from athena_ros.twin import topics  # noqa: E402
 
 #: 2024-01-01T00:00:00Z in ns since the Unix epoch.
 EPOCH_NS = 1_704_067_200 * bags.NS

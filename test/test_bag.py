@@ -19,7 +19,9 @@ from rosbags.rosbag2 import Reader
 
 from athena_ros import bag as bags
 from athena_ros.errors import BagError
-from athena_ros.ros import topics
+from athena_ros.twin import topics
+from athena_ros.twin.diagnostics import DiagnosticEntry, diagnostic_array
+from athena_ros.twin.messages import write_simulation_bag
 
 DATA = Path(__file__).parent / "data" / "bags"
 T0 = 1_704_067_200 * bags.NS
@@ -33,8 +35,8 @@ def _value(kind: str, i: int) -> Any:
     if kind == topics.FLOAT64_ARRAY:
         return bags.float64_array(np.linspace(0.0, 100.0 * i, 7))
     if kind == topics.DIAGNOSTIC_ARRAY:
-        entry = bags.DiagnosticEntry(i % 4, "athena_twin: timing", f"window {i}", {"real_time_factor": f"{i}"})
-        return bags.diagnostic_array(T0 + i, [entry])
+        entry = DiagnosticEntry(i % 4, "athena_twin: timing", f"window {i}", {"real_time_factor": f"{i}"})
+        return diagnostic_array(T0 + i, [entry])
     return bags.clock(T0 + i * 1000)
 
 
@@ -238,7 +240,7 @@ def test_simulation_bag_has_the_live_topics_at_sim_times(tmp_path: Path) -> None
     from athena_ros.simulate import simulate
 
     result = simulate(load_scenario(DATA / "scenarios" / "cable_pickup.yaml"))
-    path = bags.write_simulation_bag(result, tmp_path / "run")
+    path = write_simulation_bag(result, tmp_path / "run")
     messages = bags.read_bag(path)
     n = result.time.size
     counts: dict[str, int] = {}
@@ -258,7 +260,7 @@ def test_simulation_bag_has_the_live_topics_at_sim_times(tmp_path: Path) -> None
 
 def test_bag_and_offline_modules_do_not_import_rclpy() -> None:
     code = (
-        "import sys, athena_ros.bag, athena_ros.replay, athena_ros.ros.twin, athena_ros.ros.params;"
+        "import sys, athena_ros.bag, athena_ros.replay, athena_ros.twin.core, athena_ros.twin.params;"
         "assert 'rclpy' not in sys.modules, 'rclpy imported'"
     )
     env = {k: v for k, v in os.environ.items()}

@@ -31,10 +31,11 @@ from athena_ros.bag_repair import repair_bag
 from athena_ros.cli import main as athena
 from athena_ros.errors import BagError
 from athena_ros.replay import replay_bag
-from athena_ros.ros import topics
-from athena_ros.ros.twin import TwinCore, TwinSettings
 from athena_ros.scenario import load_scenario
 from athena_ros.simulate import simulate
+from athena_ros.twin import topics
+from athena_ros.twin.core import TwinCore, TwinSettings
+from athena_ros.twin.messages import write_simulation_bag
 
 DATA = Path(__file__).parent / "data" / "bags"
 SCENARIOS = DATA / "scenarios"
@@ -145,7 +146,7 @@ def test_a_split_bag_replays_equal_to_one_bag(tmp_path: Path) -> None:
     the same predictions.csv and comparison statistics."""
     scenario = load_scenario(SCENARIOS / "topdrive_bit_stick.yaml")
     result = simulate(replace(scenario, solver=replace(scenario.solver, duration=1.5)))
-    one = bags.write_simulation_bag(result, tmp_path / "one")
+    one = write_simulation_bag(result, tmp_path / "one")
     split = _copy(one, tmp_path / "split", max_bag_size=16 * 1024)
     assert len(_info(split)["relative_file_paths"]) >= 10 and len(_info(one)["relative_file_paths"]) == 1
     live = load_scenario(SCENARIOS / "topdrive_bit_stick.yaml", live=True)

@@ -40,9 +40,10 @@ from athena_ros.bag_repair import repair_bag
 from athena_ros.cli import main as athena
 from athena_ros.errors import BagError, InputError
 from athena_ros.replay import DEFAULT_MAX_GAP, replay_bag
-from athena_ros.ros import player, topics
-from athena_ros.ros.twin import NS, TwinSettings
+from athena_ros.ros import player
 from athena_ros.scenario import load_scenario
+from athena_ros.twin import topics
+from athena_ros.twin.core import NS, TwinSettings
 
 DATA = Path(__file__).parent / "data" / "bags"
 SCENARIO = DATA / "scenarios" / "cable_pickup.yaml"

@@ -1,7 +1,7 @@
 """The docs in the repository stay true to the code.
 
 * docs/interface.md: its tables are what scripts/gen_interface_docs.py makes
-  from athena_ros/ros/topics.py, params.py and the node's QoS profiles.
+  from athena_ros/twin/topics.py, params.py and the node's QoS profiles.
 * docs/scenario.md: every key the scenario loader accepts is documented (the
   accepted keys are read from the loader's own "unknown key" messages, so a
   new key fails here until it is documented), every key the reference names
@@ -43,7 +43,7 @@ def test_interface_doc_matches_the_code() -> None:
 
 
 def test_interface_doc_names_every_topic_and_parameter() -> None:
-    from athena_ros.ros import params, topics
+    from athena_ros.twin import params, topics
 
     text = INTERFACE.read_text(encoding="utf-8")
     for spec in topics.ALL_TOPICS:

@@ -18,8 +18,8 @@ import pytest
 import yaml
 
 from athena_ros.errors import InputError
-from athena_ros.ros import params
 from athena_ros.ros.launching import OVERRIDES, node_parameters
+from athena_ros.twin import params
 
 REPO = Path(__file__).resolve().parents[1]
 LAUNCH_FILE = REPO / "launch" / "twin.launch.py"

@@ -344,7 +344,7 @@ def test_names_with_matplotlib_math_plot_as_text(
 
 def test_replay_plot_title_with_matplotlib_math(tmp_path: Path) -> None:
     from athena_ros.replay import plot_replay, replay_bag
-    from athena_ros.ros.twin import TwinSettings
+    from athena_ros.twin.core import TwinSettings
 
     result = replay_bag(BAGS / "cable_pickup", load_scenario(BAGS / "scenarios" / "cable_pickup.yaml", live=True),
                         TwinSettings(dt=1e-3))

@@ -18,9 +18,10 @@ from athena_ros.model import si
 from athena_ros.model.config import Scenario
 from athena_ros.model.engine import Engine, SurfaceCommand
 from athena_ros.replay import replay_bag
-from athena_ros.ros.twin import ERROR, NS, OK, WARN, InputKind, TwinCore, TwinSettings
 from athena_ros.scenario import load_scenario
 from athena_ros.simulate import simulate
+from athena_ros.twin.core import ERROR, NS, OK, WARN, InputKind, TwinCore, TwinSettings
+from athena_ros.twin.messages import write_simulation_bag
 
 DATA = Path(__file__).parent / "data" / "bags"
 SCENARIOS = DATA / "scenarios"
@@ -314,7 +315,7 @@ def test_simulate_run_bag_replays_to_the_simulation(tmp_path: Path) -> None:
     scenario = load_scenario(scenario_file)
     scenario = replace(scenario, solver=replace(scenario.solver, duration=1.5))
     result = simulate(scenario)
-    run = bags.write_simulation_bag(result, tmp_path / "run")
+    run = write_simulation_bag(result, tmp_path / "run")
     replayed = replay_bag(run, live(scenario_file), TwinSettings(dt=1e-3, publish_interval=0.01))
     _same_as_simulate(replayed.samples, result)
 

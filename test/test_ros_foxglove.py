@@ -29,9 +29,9 @@ from typing import Any
 import pytest
 from domain_coordinator import domain_id
 
-from athena_ros.ros import topics
 from athena_ros.ros.foxglove_view import MESSAGE_ENCODING, SCHEMA_ENCODING, SUBPROTOCOL, message_definition
 from athena_ros.ros.testing import RosPeer, TwinProcess
+from athena_ros.twin import topics
 
 ROOT = Path(__file__).parents[1]
 SCENARIO = ROOT / "test" / "data" / "bags" / "scenarios" / "cable_pickup.yaml"

@@ -17,8 +17,8 @@ from typing import Any
 import pytest
 from domain_coordinator import domain_id
 
-from athena_ros.ros import topics
 from athena_ros.ros.testing import RosPeer, TwinProcess, diagnostic_level, diagnostic_message, diagnostic_values
+from athena_ros.twin import topics
 
 pytestmark = pytest.mark.ros
 
@@ -89,7 +89,7 @@ def test_best_effort_and_reliable_hookload_publishers_are_received(twin: tuple[T
     from std_msgs.msg import Float64
 
     from athena_ros.ros.node import qos_profile
-    from athena_ros.ros.topics import QosKind
+    from athena_ros.twin.topics import QosKind
 
     _, peer = twin
     best_effort = peer.node.create_publisher(Float64, topics.HOOKLOAD_MEASURED.name, qos_profile_sensor_data)

@@ -24,9 +24,9 @@ from domain_coordinator import domain_id
 from athena_ros import bag as bags
 from athena_ros.model import si
 from athena_ros.model.config import STEEL
-from athena_ros.ros import topics
 from athena_ros.ros.testing import RosPeer, TwinProcess, diagnostic_level, diagnostic_values
-from athena_ros.ros.twin import NS
+from athena_ros.twin import topics
+from athena_ros.twin.core import NS
 
 pytestmark = pytest.mark.ros
 

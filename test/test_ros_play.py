@@ -18,10 +18,10 @@ from domain_coordinator import domain_id
 
 from athena_ros import bag as bags
 from athena_ros.cli import main as athena
-from athena_ros.ros import topics
 from athena_ros.ros.node import qos_profile
 from athena_ros.ros.testing import RosPeer, ros_environment
-from athena_ros.ros.topics import QosKind
+from athena_ros.twin import topics
+from athena_ros.twin.topics import QosKind
 
 pytestmark = pytest.mark.ros
 

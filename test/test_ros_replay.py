@@ -20,10 +20,10 @@ from rosbags.rosbag2 import Reader
 
 from athena_ros import bag as bags
 from athena_ros.replay import replay_bag
-from athena_ros.ros import params, topics
 from athena_ros.ros.testing import RosPeer, TwinProcess, ros_environment
-from athena_ros.ros.twin import TwinSettings
 from athena_ros.scenario import load_scenario
+from athena_ros.twin import params, topics
+from athena_ros.twin.core import TwinSettings
 
 pytestmark = pytest.mark.ros
 

@@ -18,7 +18,6 @@ from typing import Any
 import pytest
 from domain_coordinator import domain_id
 
-from athena_ros.ros import topics
 from athena_ros.ros.testing import (
     RosPeer,
     TwinProcess,
@@ -26,6 +25,7 @@ from athena_ros.ros.testing import (
     diagnostic_message,
     diagnostic_values,
 )
+from athena_ros.twin import topics
 
 pytestmark = pytest.mark.ros
 

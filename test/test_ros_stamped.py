@@ -4,7 +4,7 @@ the jar latching, firing and re-cocking).
 
 The JointState bag is made here from the committed demo bag (``config/bags/demo_surface_motion``,
 Float64 winch velocity and measured hook load at 50 Hz) by
-:func:`athena_ros.ros.joint_states.joint_state_bag`: one JointState per time t, joint ``winch``
+:func:`athena_ros.twin.joint_states.joint_state_bag`: one JointState per time t, joint ``winch``
 (velocity, effort), header stamp t, written at log time t + 1 ms (as a recorder receives it a
 little later).  ``athena play`` publishes each at its log time with ``/clock``, so a node that
 stamped its inputs on arrival would take every one 1 ms late (and a 1 ms shift of a 1.5 m/s pick-up
@@ -30,11 +30,11 @@ from domain_coordinator import domain_id
 
 from athena_ros import bag as bags
 from athena_ros.replay import replay_bag
-from athena_ros.ros import params, topics
-from athena_ros.ros.joint_states import header_stamp_ns, joint_state_bag
 from athena_ros.ros.testing import RosPeer, TwinProcess, diagnostic_values, ros_environment
-from athena_ros.ros.twin import NS
 from athena_ros.scenario import load_scenario
+from athena_ros.twin import params, topics
+from athena_ros.twin.core import NS
+from athena_ros.twin.joint_states import header_stamp_ns, joint_state_bag
 
 pytestmark = pytest.mark.ros
 

@@ -18,16 +18,16 @@ import pytest
 
 from athena_ros import bag as bags
 from athena_ros.replay import replay_bag
-from athena_ros.ros import topics
-from athena_ros.ros.joint_states import (
+from athena_ros.scenario import load_scenario
+from athena_ros.twin import topics
+from athena_ros.twin.core import NS, InputKind, TwinSettings
+from athena_ros.twin.joint_states import (
     MAX_STAMP_AHEAD,
     effective_stamp,
     joint_state,
     joint_state_bag,
     joint_state_inputs,
 )
-from athena_ros.ros.twin import NS, InputKind, TwinSettings
-from athena_ros.scenario import load_scenario
 
 DATA = Path(__file__).parents[1] / "test" / "data" / "bags"
 T = 1_704_067_200 * NS

@@ -19,8 +19,9 @@ from athena_ros.errors import InputError
 from athena_ros.model import si
 from athena_ros.model.config import Scenario
 from athena_ros.model.engine import Engine, Event, SurfaceCommand
-from athena_ros.ros import params
-from athena_ros.ros.twin import (
+from athena_ros.scenario import load_scenario
+from athena_ros.twin import params
+from athena_ros.twin.core import (
     ERROR,
     HELD_ALARMS,
     MAX_PENDING_INPUTS,
@@ -37,7 +38,6 @@ from athena_ros.ros.twin import (
     TwinCore,
     TwinSettings,
 )
-from athena_ros.scenario import load_scenario
 
 SCENARIOS = Path(__file__).parent / "data" / "bags" / "scenarios"
 PICKUP_WELL = SCENARIOS / "cable_pickup.yaml"

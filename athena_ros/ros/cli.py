@@ -39,8 +39,8 @@ def _replay_scenario(args: argparse.Namespace, values: dict[str, Any]) -> tuple[
     where it came from); says on stderr which one is used when it is not ``--scenario``."""
     from athena_ros import bag as bags
     from athena_ros.errors import InputError
-    from athena_ros.ros import params
     from athena_ros.scenario import load_scenario, parse_scenario
+    from athena_ros.twin import params
 
     if args.scenario:
         path = params.resolve_scenario_path(str(args.scenario))
@@ -79,7 +79,7 @@ def _replay(args: argparse.Namespace) -> int:
     from athena_ros.errors import BagError
     from athena_ros.outdir import output_folder
     from athena_ros.replay import replay_to_folder
-    from athena_ros.ros import params
+    from athena_ros.twin import params
     from athena_ros.units import UnitSystem
 
     values: dict[str, Any] = {}

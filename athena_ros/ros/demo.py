@@ -29,7 +29,7 @@ import numpy as np
 
 from athena_ros import bag as bags
 from athena_ros.errors import AthenaError, InputError
-from athena_ros.ros import topics
+from athena_ros.twin import topics
 from athena_ros.units import DISPLAY_UNITS, Quantity, UnitSystem, ureg
 
 REPO = Path(__file__).resolve().parents[2]

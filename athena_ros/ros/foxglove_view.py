@@ -32,7 +32,7 @@ from collections.abc import Callable, Iterable, Mapping
 from typing import Any
 
 from athena_ros.errors import InputError
-from athena_ros.ros.topics import TopicSpec
+from athena_ros.twin.topics import TopicSpec
 
 #: WebSocket subprotocol of the Foxglove protocol that the foxglove-sdk server (0.30) accepts; it refuses
 #: the protocol's older name ``foxglove.websocket.v1`` (HTTP 400), so a client must be a current Foxglove app.

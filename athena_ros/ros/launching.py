@@ -4,7 +4,7 @@ Why the launch file does not just pass the params file: ``ros2 launch``
 gives a node its file with ``--params-file``, and rcl matches the file's node
 keys against the node's fully qualified name, so a file keyed ``athena_twin:``
 (as ``config/twin.yaml`` is) never reaches ``/rig1/athena_twin``.  The launch
-file therefore reads the file here (:func:`athena_ros.ros.params.load_params_file`,
+file therefore reads the file here (:func:`athena_ros.twin.params.load_params_file`,
 which takes the ``athena_twin``, ``/athena_twin`` and ``/**`` blocks and checks
 every value) and gives the node the values as one dict: the same file works
 under any namespace, and a bad value stops the launch with one line before
@@ -20,13 +20,13 @@ from __future__ import annotations
 from collections.abc import Mapping
 
 from athena_ros.errors import InputError
-from athena_ros.ros import params
-from athena_ros.ros.params import ParamValue
+from athena_ros.twin import params
+from athena_ros.twin.params import ParamValue
 
 #: Launch arguments that override a parameter of the params file when not empty.
 OVERRIDES: tuple[str, ...] = ("scenario", "record", "record_dir", "use_sim_time")
 
-#: rclpy's own parameters (not in :data:`athena_ros.ros.params.PARAMS`) and their kind.
+#: rclpy's own parameters (not in :data:`athena_ros.twin.params.PARAMS`) and their kind.
 _ROS_PARAMS: Mapping[str, type] = {"use_sim_time": bool}
 
 _TRUE = frozenset({"true", "1", "yes", "on"})

@@ -1,13 +1,13 @@
 """The ``athena_twin`` node: surface motion in, predicted downhole loads out, in soft real time.
 
-A thin adapter around :class:`~athena_ros.ros.twin.TwinCore` (ros.md):
+A thin adapter around :class:`~athena_ros.twin.core.TwinCore` (ros.md):
 
-* parameters (:mod:`athena_ros.ros.params`) → scenario and
-  :class:`~athena_ros.ros.twin.TwinSettings`;
+* parameters (:mod:`athena_ros.twin.params`) → scenario and
+  :class:`~athena_ros.twin.core.TwinSettings`;
 * the Float64 input topics → :meth:`TwinCore.receive`, stamped with the ROS
   clock at reception (with ``use_sim_time``: the last ``/clock`` value);
   ``surface/joint_states`` (sensor_msgs/JointState) → the same inputs, stamped
-  with its header stamp (:mod:`athena_ros.ros.joint_states`);
+  with its header stamp (:mod:`athena_ros.twin.joint_states`);
 * every input is subscribed best effort (a best-effort subscription matches
   sensor-data and reliable publishers alike); a publisher that cannot match
   (a QoS the subscription cannot accept, after ``qos_overrides``, or another
@@ -80,22 +80,27 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension, String
 
-from athena_ros.bag import BagWriter, DiagnosticEntry, ScenarioRecord
+from athena_ros.bag import BagWriter, ScenarioRecord
 from athena_ros.errors import AthenaError, InputError
-from athena_ros.ros import joint_states, params, topics
-from athena_ros.ros.topics import QosKind, TopicSpec
-from athena_ros.ros.twin import ERROR, NS, OK, WARN, InputKind, Sample, TwinCore, TwinSettings, window_stats
+from athena_ros.run import NS, Sample
+from athena_ros.twin import joint_states, params, topics
+from athena_ros.twin.core import ERROR, OK, US, WARN, InputKind, TwinCore, TwinSettings, window_stats
+from athena_ros.twin.diagnostics import DiagnosticEntry
+from athena_ros.twin.messages import MessageMaker, sample_messages
+from athena_ros.twin.topics import QosKind, TopicSpec
 
 NODE_NAME = "athena_twin"
 #: Wall time one tick may spend stepping before it yields to the executor, s.
 TICK_BUDGET = 0.05
 DIAGNOSTICS_PERIOD = 1.0
+#: Floor of a diagnostics window's wall time, s (a first window may be empty: no division by 0).
+MIN_WINDOW_WALL = 1e-9
 #: Wall time without /clock (use_sim_time) after which NO CLOCK is raised, s.
 CLOCK_WAIT = 3.0
 #: Samples and alarm lines the core keeps between ticks at most (a tick takes them all).
 MAX_PENDING = 4096
-#: History depth of the input subscriptions (QosKind.SENSOR) and of the /clock subscription.
-INPUT_DEPTH = 100
+#: History depth of the input subscriptions (QosKind.SENSOR, from the QoS table) and of the /clock subscription.
+INPUT_DEPTH = topics.QOS[QosKind.SENSOR].depth
 CLOCK_DEPTH = 10
 #: Steps timed at start-up to see whether dt can run in real time.
 STARTUP_STEPS = 20
@@ -105,17 +110,14 @@ _PARAM_TYPES = {str: ParameterType.PARAMETER_STRING, float: ParameterType.PARAME
 
 
 def qos_profile(kind: QosKind) -> QoSProfile:
-    """The rclpy QoS of a topic kind (ros.md "QoS")."""
-    if kind is QosKind.SENSOR:
-        # depth 100: two seconds of a 50 Hz input wait for a node that stalls (GC, a loaded machine) before
-        # the oldest are overwritten (and counted as lost)
-        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=INPUT_DEPTH, reliability=ReliabilityPolicy.BEST_EFFORT,
-                          durability=DurabilityPolicy.VOLATILE)
-    if kind is QosKind.LATCHED:
-        return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.VOLATILE)
+    """The rclpy QoS of a topic kind (:data:`athena_ros.twin.topics.QOS`, ros.md "QoS")."""
+    policy = topics.QOS[kind]
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=policy.depth,
+        reliability=ReliabilityPolicy.RELIABLE if policy.reliable else ReliabilityPolicy.BEST_EFFORT,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if policy.transient_local else DurabilityPolicy.VOLATILE,
+    )
 
 
 def descriptor(spec: params.ParamSpec) -> ParameterDescriptor:
@@ -145,6 +147,14 @@ def float_array(values: Any) -> Float64MultiArray:
     return msg
 
 
+#: rclpy messages for :func:`athena_ros.twin.messages.sample_messages` (bags get rosbags ones).
+RCLPY_MESSAGES = MessageMaker(
+    float64=lambda x: Float64(data=x),
+    string=lambda text: String(data=text),
+    float64_array=float_array,
+)
+
+
 class TwinNode(Node):
     """The live twin (see the module docstring)."""
 
@@ -169,7 +179,7 @@ class TwinNode(Node):
         if not self.core.check_real_time(step_cost):
             self.get_logger().warning(
                 f"dt {self.settings.dt:g} s cannot run in real time here: one model step costs "
-                f"{step_cost * 1e6:.0f} µs (median of {STARTUP_STEPS} at start-up); the twin will fall behind "
+                f"{step_cost / US:.0f} µs (median of {STARTUP_STEPS} at start-up); the twin will fall behind "
                 "and skip model time. Raise dt or coarsen the mesh (solver.element_length)."
             )
 
@@ -540,21 +550,15 @@ class TwinNode(Node):
         self.core.set_condition("NO CLOCK", True, text, self.now_ns())
 
     def _publish_sample(self, s: Sample) -> None:
-        stamp = s.stamp_ns
-        self._publish(topics.DOWNHOLE_TENSION, Float64(data=s.downhole_tension), stamp)
-        self._publish(topics.DOWNHOLE_TORQUE, Float64(data=s.downhole_torque), stamp)
-        self._publish(topics.HOOKLOAD_PREDICTED, Float64(data=s.hookload), stamp)
-        self._publish(topics.TORQUE_PREDICTED, Float64(data=s.surface_torque), stamp)
-        self._publish(topics.JAR_STATUS, String(data=s.jar_state), stamp)
-        self._publish(topics.JAR_FORCE, Float64(data=s.jar_force), stamp)
-        self._publish(topics.STRING_TENSION, float_array(s.tension), stamp)
-        self._publish(topics.STRING_TORQUE, float_array(s.torque), stamp)
+        """One output sample on its topics: the messages of :func:`athena_ros.twin.messages.sample_messages`."""
+        for spec, msg in sample_messages(s, RCLPY_MESSAGES):
+            self._publish(spec, msg, s.stamp_ns)
 
     def window_values(self) -> dict[str, float]:
         """Timing over the last diagnostics window: RTF vs the ROS clock and the wall, CPU share, lag."""
         w = self._window
         now = self._window_start()
-        wall = max(now["wall"] - w["wall"], 1e-9)
+        wall = max(now["wall"] - w["wall"], MIN_WINDOW_WALL)
         clock = (now["clock"] - w["clock"]) / NS
         model = now["model"] - w["model"]
         skipped = (now["skipped"] - w["skipped"]) / NS
@@ -574,7 +578,7 @@ class TwinNode(Node):
             "tick_rate_hz": len(periods) / wall,
         }
         if steps > 0:
-            values["window_step_cost_us"] = (now["step_wall"] - w["step_wall"]) / steps * 1e6
+            values["window_step_cost_us"] = (now["step_wall"] - w["step_wall"]) / steps / US
         values.update(window_stats(lags))
         if periods:
             values["tick_period_p99_s"] = float(sorted(periods)[min(len(periods) - 1, int(0.99 * len(periods)))])
@@ -589,7 +593,7 @@ class TwinNode(Node):
         self.last_diagnostics = values
         cost = values.get("window_step_cost_us")
         if cost is not None and "REAL TIME" in self.core.active_alarms and values["window_skipped_s"] == 0.0:
-            self.core.check_real_time(cost * 1e-6, stamp_ns=now)  # clears it once steps fit (never raises it)
+            self.core.check_real_time(cost * US, stamp_ns=now)  # clears it once steps fit (never raises it)
         values["input_delay_s"] = self.input_delay_ns / NS
         values["late_inputs"] = float(self.core.late_inputs)
         # the core lives input_delay behind the clock: its lag and the inputs' ages are taken there

@@ -40,8 +40,8 @@ from typing import Any
 from athena_ros import bag as bags
 from athena_ros.cliutil import OneLineParser, bounded_float
 from athena_ros.errors import InputError
-from athena_ros.ros import topics
-from athena_ros.ros.topics import QosKind
+from athena_ros.twin import topics
+from athena_ros.twin.topics import QosKind
 
 NS = bags.NS
 

@@ -20,8 +20,8 @@ from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from athena_ros.ros import topics
-from athena_ros.ros.topics import QosKind, TopicSpec
+from athena_ros.twin import topics
+from athena_ros.twin.topics import QosKind, TopicSpec
 
 
 def ros_environment(domain_id: int, extra: Mapping[str, str] | None = None) -> dict[str, str]:

@@ -44,7 +44,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from athena_ros.ros.twin import NS, InputKind
+from athena_ros.twin.core import NS, InputKind
 
 WINCH = "winch"
 TOP_DRIVE = "top_drive"
@@ -156,7 +156,7 @@ def joint_state_bag(source: str | Path, out: str | Path, *, latency_ns: int = 0,
     later); other topics are left out.  Returns the number of JointStates written.
     """
     from athena_ros import bag as bags
-    from athena_ros.ros import topics
+    from athena_ros.twin import topics
 
     name = topic or topics.JOINT_STATES.bag_name
     kinds = {kind.topic: kind for kind in InputKind}

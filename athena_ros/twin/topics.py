@@ -10,6 +10,7 @@ from __future__ import annotations
 import enum
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import NamedTuple
 
 
 class QosKind(enum.Enum):
@@ -25,6 +26,26 @@ class QosKind(enum.Enum):
     SENSOR = "sensor"
     RELIABLE = "reliable"
     LATCHED = "latched"
+
+
+class QosPolicy(NamedTuple):
+    """What a :class:`QosKind` is on the wire: the node's profile, and the offered profile a bag records."""
+
+    reliable: bool  # else best effort
+    transient_local: bool  # else volatile
+    depth: int  # keep last ``depth`` (the node's subscriptions and publishers)
+    recorded_depth: int  # the offered depth a bag's metadata records (rosbag2 writes the publisher's)
+
+
+#: The QoS table (ros.md "QoS"), the one place: the node's rclpy profiles
+#: (:func:`athena_ros.ros.node.qos_profile`) and the bags' offered profiles
+#: (:func:`athena_ros.bag.qos_profiles`) are read from it.  Depth 100 for the inputs: two seconds of a
+#: 50 Hz input wait for a node that stalls (GC, a loaded machine) before the oldest are overwritten.
+QOS: Mapping[QosKind, QosPolicy] = {
+    QosKind.SENSOR: QosPolicy(reliable=False, transient_local=False, depth=100, recorded_depth=10),
+    QosKind.RELIABLE: QosPolicy(reliable=True, transient_local=False, depth=10, recorded_depth=10),
+    QosKind.LATCHED: QosPolicy(reliable=True, transient_local=True, depth=1, recorded_depth=1),
+}
 
 
 class Role(enum.Enum):
@@ -73,7 +94,7 @@ WINCH_POSITION = _input("surface/winch/position", "m", "depth counter, + into th
 TOP_DRIVE_SPEED = _input("surface/top_drive/speed", "rad/s", "rotary speed, + clockwise from above")
 HOOKLOAD_MEASURED = _input("surface/hookload", "N", "measured hook load", Role.MEASUREMENT)
 TORQUE_MEASURED = _input("surface/torque", "N*m", "measured surface torque", Role.MEASUREMENT)
-#: Stamped surface state (athena_ros.ros.joint_states): joint ``winch`` (position = depth counter,
+#: Stamped surface state (athena_ros.twin.joint_states): joint ``winch`` (position = depth counter,
 #: velocity = line speed, effort = measured hook load), joint ``top_drive`` (velocity = rotary
 #: speed, effort = measured torque); its header stamp is the model time of its values.
 JOINT_STATES = _input("surface/joint_states", "m, m/s, N; rad/s, N*m",

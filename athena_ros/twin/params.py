@@ -2,7 +2,7 @@
 
 No rclpy here; :mod:`athena_ros.ros.node` turns each :class:`ParamSpec`
 into a ``ParameterDescriptor`` with its range, and :func:`settings_from`
-turns the values into :class:`~athena_ros.ros.twin.TwinSettings`.
+turns the values into :class:`~athena_ros.twin.core.TwinSettings`.
 ``use_sim_time`` is rclpy's own parameter (chosen at start-up only: the node
 refuses to switch it at run time).
 
@@ -23,12 +23,12 @@ from __future__ import annotations
 import difflib
 import os
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
+from dataclasses import MISSING, dataclass, fields
 from pathlib import Path
 
 from athena_ros.errors import InputError
 from athena_ros.model.config import Scenario
-from athena_ros.ros.twin import InputLimits, TwinSettings
+from athena_ros.twin.core import InputLimits, TwinSettings
 
 ParamValue = str | float | bool | int
 
@@ -64,6 +64,17 @@ class ParamSpec:
 
 
 _LIMITS = InputLimits()
+#: The twin's defaults, one place: the fields of :class:`~athena_ros.twin.core.TwinSettings` (and
+#: :class:`~athena_ros.twin.core.InputLimits` above); the parameters below read them.
+_SETTINGS: Mapping[str, object] = {f.name: f.default for f in fields(TwinSettings) if f.default is not MISSING}
+
+
+def _default(name: str) -> float:
+    """The :class:`~athena_ros.twin.core.TwinSettings` default of ``name`` (a number, SI)."""
+    value = _SETTINGS[name]
+    assert isinstance(value, (int, float)), name
+    return float(value)
+
 #: ``max_lag`` must cover this many tick periods (+ 2 dt): after a tick the lag is about one period.
 MIN_LAG_TICKS = 5
 #: Names the node accepts besides :data:`PARAMS` (rclpy's own).
@@ -74,15 +85,16 @@ PARAMS: tuple[ParamSpec, ...] = (
               description="scenario YAML (well, string, friction, solver); its surface.motion is ignored"),
     ParamSpec(name="dt", kind=float, default=0.0, unit="s", low=0.0, high=0.05,
               description="fixed model step; 0 = the scenario's solver.dt"),
-    ParamSpec(name="publish_rate", kind=float, default=50.0, unit="Hz", low=0.1, high=1000.0, read_only=False,
+    ParamSpec(name="publish_rate", kind=float, default=1.0 / _default("publish_interval"),
+               unit="Hz", low=0.1, high=1000.0, read_only=False,
               description="output samples per second of model time"),
     ParamSpec(name="tick_rate", kind=float, default=250.0, unit="Hz", low=1.0, high=2000.0,
               description="how often the node advances the model to the clock"),
     ParamSpec(name="downhole_probe", kind=str, default="",
               description="probe of downhole/tension; empty = top of the first tool/jar/fish section"),
-    ParamSpec(name="input_timeout", kind=float, default=1.0, unit="s", low=0.01, high=3600.0, read_only=False,
+    ParamSpec(name="input_timeout", kind=float, default=_default("input_timeout"), unit="s", low=0.01, high=3600.0, read_only=False,
               description="age after which an input is stale (WARN; ERROR after 5x)"),
-    ParamSpec(name="max_lag", kind=float, default=0.5, unit="s", low=0.01, high=60.0, read_only=False,
+    ParamSpec(name="max_lag", kind=float, default=_default("max_lag"), unit="s", low=0.01, high=60.0, read_only=False,
               description="lag behind the clock beyond which the model skips ahead (an overrun); "
                           "at least 5 tick periods + 2 dt"),
     ParamSpec(name="safe_working_load", kind=float, default=0.0, unit="N", low=0.0, high=1.0e8, read_only=False,
@@ -101,7 +113,7 @@ PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec(name="reanchor_readings", kind=int, default=_LIMITS.reanchor_readings, low=2, high=1000,
               read_only=False,
               description="consecutive consistent rejected readings that re-anchor an input (a counter reset)"),
-    ParamSpec(name="breaking_load_factor", kind=float, default=3.0, low=1.1, high=1000.0, read_only=False,
+    ParamSpec(name="breaking_load_factor", kind=float, default=_default("breaking_load_factor"), low=1.1, high=1000.0, read_only=False,
               description="tension beyond this multiple of a section's estimated breaking load (steel area x "
                           "135 ksi) is an implausible model state: alarm, ERROR, re-initialisation"),
     ParamSpec(name="input_delay", kind=float, default=0.05, unit="s", low=0.0, high=1.0,

@@ -3,7 +3,12 @@
 No rclpy here.  The live node (:mod:`athena_ros.ros.node`) and the offline
 replay (:mod:`athena_ros.replay`) drive this same object, so a bag fed
 through the node with sim time and through ``athena replay`` gives the same
-predictions.  The rules it implements are written down in ``docs/ros.md``:
+predictions.  The engine itself is stepped by the one driver, :class:`athena_ros.run.Run`
+(as ``athena simulate`` steps it): model steps, iteration statistics (every
+completed step counts, an implausible one too), the output cadence (every
+``publish_every``-th step) and the engine's events (returned with each step)
+are the run's; this core adds the clock lock, inputs, plausibility and alarms.
+The rules it implements are written down in ``docs/ros.md``:
 
 Time.  All times are integer nanoseconds of the ROS clock.  :meth:`TwinCore.start`
 pins model time 0 to a clock time ``t0``; step k of the model ends at ROS
@@ -86,32 +91,18 @@ from typing import NamedTuple
 import numpy as np
 
 from athena_ros import limits
-from athena_ros.bag import DiagnosticEntry
 from athena_ros.errors import ConvergenceError, InputError
 from athena_ros.model import si
 from athena_ros.model.config import Scenario, SectionKind
 from athena_ros.model.engine import Engine, Event, Snapshot, SurfaceCommand
-from athena_ros.ros import topics
-from athena_ros.ros.topics import TopicSpec
-
-NS = 1_000_000_000
+from athena_ros.run import NS, Cadence, Run, Sample, StepResult
+from athena_ros.twin import topics
+from athena_ros.twin.diagnostics import DiagnosticEntry
+from athena_ros.twin.messages import default_downhole_node
+from athena_ros.twin.topics import TopicSpec
 
 OK, WARN, ERROR, STALE = 0, 1, 2, 3
 _LEVEL_NAMES = {OK: "OK", WARN: "WARN", ERROR: "ERROR", STALE: "STALE"}
-
-#: Jar states of the engine, as ``jar/status`` strings.
-JAR_STATES: tuple[str, ...] = ("none", "latched", "firing", "open", "closed")
-
-
-def jar_state_text(state: object) -> str:
-    """The ``jar/status`` text for an engine jar state (a name, or its index in :data:`JAR_STATES`)."""
-    if isinstance(state, str):
-        return state
-    if isinstance(state, enum.Enum):
-        return str(state.value)
-    index = int(state)  # type: ignore[call-overload]
-    return JAR_STATES[index] if 0 <= index < len(JAR_STATES) else "none"
-
 
 # --------------------------------------------------------------------------- settings
 
@@ -288,37 +279,7 @@ def cablehead_node(scenario: Scenario, node_md: np.ndarray) -> int | None:
     return None
 
 
-def default_downhole_node(scenario: Scenario | None, node_md: np.ndarray) -> int:
-    """The default downhole probe: the top of the first tool-like section (tool, jar,
-    accelerator, fish) — the cablehead of a wireline string, the BHA top of a pipe
-    string — else the bottom node."""
-    if scenario is not None:
-        md = 0.0
-        for section in scenario.string:
-            if section.kind not in (SectionKind.CABLE, SectionKind.PIPE):
-                return int(np.argmin(np.abs(node_md - md)))
-            md += section.length
-    return int(node_md.size - 1)
-
-
 # --------------------------------------------------------------------------- records
-
-
-class Sample(NamedTuple):
-    """One output sample: ROS stamp (ns), model time (s), the loads the node publishes."""
-
-    stamp_ns: int
-    model_time: float
-    downhole_tension: float
-    downhole_torque: float
-    hookload: float
-    surface_torque: float
-    jar_state: str
-    jar_force: float
-    tension: np.ndarray
-    torque: np.ndarray
-    iterations: int
-    converged: bool
 
 
 class AlarmEvent(NamedTuple):
@@ -356,6 +317,10 @@ class _Pending(NamedTuple):
     reanchor: bool
 
 
+#: Seconds per microsecond (the ``*_us`` diagnostics).
+US = 1e-6
+#: Floor of an element's steel area, m² (a zero-area element would have no breaking load).
+MIN_STEEL_AREA = 1e-12
 #: Inter-arrival intervals kept per input to measure its period (median).
 PERIOD_WINDOW = 16
 #: Intervals needed before the period is compared with ``input_timeout``.
@@ -431,11 +396,11 @@ class TwinCore:
         engine_factory: EngineFactory = Engine,
     ) -> None:
         self.scenario = scenario
-        self.settings = settings
+        self._settings = settings
         self._factory = engine_factory
-        self.engine = engine_factory(scenario)
-        self.node_md = np.asarray(self.engine.node_md, dtype=float).copy()
-        self.probe_nodes = dict(self.engine.probe_nodes)
+        engine = engine_factory(scenario)
+        self.node_md = np.asarray(engine.node_md, dtype=float).copy()
+        self.probe_nodes = dict(engine.probe_nodes)
         if settings.downhole_probe:
             if settings.downhole_probe not in self.probe_nodes:
                 names = ", ".join(sorted(self.probe_nodes))
@@ -451,7 +416,6 @@ class TwinCore:
         self._dt = self._dt_ns / NS
         self._t0_ns: int | None = None
         self._offset_ns = 0
-        self._steps = 0
         self._inputs = {kind: _Input(kind) for kind in InputKind}
         self._pending: list[_Pending] = []
         self._axial_mode = InputKind.WINCH_VELOCITY
@@ -459,8 +423,8 @@ class TwinCore:
         self._samples: deque[Sample] = deque()
         self._alarm_events: deque[AlarmEvent] = deque()
         self._alarms: dict[str, _Alarm] = {}
-        self._snapshot: Snapshot = self.engine.snapshot()
-        self._snapshot_step = 0
+        #: The one driver: engine, model steps, iteration statistics, output cadence, events.
+        self._run = Run(engine, output_interval=self._publish_interval(settings), downhole_node=self.downhole_node)
         self._element_md = 0.5 * (self.node_md[:-1] + self.node_md[1:])
         self.breaking_load = element_breaking_load(self.engine)
         self._inverse_breaking = 1.0 / self.breaking_load
@@ -472,16 +436,56 @@ class TwinCore:
         self.divergences = 0
         self.reinitialisations = 0
         self.last_reinitialisation: tuple[int, str] | None = None  # (model step, reason)
-        self.nonconverged_steps = 0
-        self.max_iterations = 0
-        self.step_wall_time = 0.0
         self.late_inputs = 0
-        self.engine_events = 0
         self.dropped_samples = 0
         self.dropped_alarms = 0
         self.coalesced_inputs = 0
         self.load_ratio = 0.0
         self.startup_step_cost: float | None = None
+
+    # -- the run
+    @property
+    def engine(self) -> Engine:
+        return self._run.engine
+
+    @property
+    def settings(self) -> TwinSettings:
+        return self._settings
+
+    @settings.setter
+    def settings(self, settings: TwinSettings) -> None:
+        """New settings at run time (``ros2 param set``): a new ``publish_rate`` takes effect from now on."""
+        if settings.publish_every != self._settings.publish_every:
+            cadence = Cadence(self._publish_interval(settings))
+            cadence.due(self.model_time, self._dt)  # the next output after the current state
+            self._run.cadence = cadence
+        self._settings = settings
+
+    def _publish_interval(self, settings: TwinSettings) -> float:
+        """Model time between samples: a whole number of steps (every ``publish_every``-th step)."""
+        return settings.publish_every * (settings.dt_ns / NS)
+
+    @property
+    def _steps(self) -> int:
+        return self._run.steps
+
+    @property
+    def nonconverged_steps(self) -> int:
+        return self._run.statistics.nonconverged_steps
+
+    @property
+    def max_iterations(self) -> int:
+        return self._run.statistics.max_iterations
+
+    @property
+    def step_wall_time(self) -> float:
+        """Wall time spent in engine steps, s."""
+        return self._run.statistics.step_wall_time
+
+    @property
+    def engine_events(self) -> int:
+        """Engine events drained so far (the last :data:`RECENT_EVENTS` are in :attr:`recent_events`)."""
+        return self._run.statistics.events
 
     # -- time
     @property
@@ -511,10 +515,7 @@ class TwinCore:
     @property
     def snapshot(self) -> Snapshot:
         """The engine's :class:`Snapshot` of the current state (made when asked: it costs ~40 µs)."""
-        if self._snapshot_step != self._steps:
-            self._snapshot = self.engine.snapshot()
-            self._snapshot_step = self._steps
-        return self._snapshot
+        return self._run.snapshot
 
     def start(self, t0_ns: int) -> None:
         """Pin model time 0 to clock time ``t0_ns`` and emit the t = 0 sample.
@@ -598,7 +599,7 @@ class TwinCore:
         self.set_condition(
             "REAL TIME",
             not fits,
-            f"one model step costs {step_cost * 1e6:.0f} µs, more than {margin:.0%} of dt = {self._dt * 1e6:.0f} µs: "
+            f"one model step costs {step_cost / US:.0f} µs, more than {margin:.0%} of dt = {self._dt / US:.0f} µs: "
             "the twin cannot keep up with the clock and will skip model time (overruns); "
             "raise dt or coarsen the mesh (solver.element_length)",
             stamp_ns,
@@ -845,41 +846,22 @@ class TwinCore:
         start_ns = self.model_stamp_ns
         self._apply_pending(start_ns)
         command = self.command(start_ns)
-        wall = time.perf_counter()
-        try:
-            self.engine.step(self._dt, command)
-        except ConvergenceError as err:
-            self.step_wall_time += time.perf_counter() - wall
-            self._steps += 1
-            self._diverged(err)
+        step = self._run.step(self._dt, command, time=(self._steps + 1) * self._dt)
+        self._note_events(step.events)
+        if step.error is not None:
+            self._diverged(step.error, step)
             return
-        self.step_wall_time += time.perf_counter() - wall
-        self._steps += 1
-        self._drain_engine_events()
         state = self.engine.state
         problem = self._implausible(state.tension, state.torque, float(state.hookload))
         if problem is not None:
-            self._reinitialise("MODEL IMPLAUSIBLE", problem)
+            self._reinitialise("MODEL IMPLAUSIBLE", problem, step)
             return
-        iterations, converged = int(state.iterations), bool(state.converged)
-        self.max_iterations = max(self.max_iterations, iterations)
-        if not converged:
-            self.nonconverged_steps += 1
-        self._check_loads(state.tension, state.torque, converged, iterations)
-        if self._steps % self.settings.publish_every == 0:
+        self._check_loads(state.tension, state.torque, step.converged, step.iterations)
+        if step.due:
             self._emit_sample()
 
-    def _drain_engine_events(self) -> None:
-        """Move the engine's events into the bounded :attr:`recent_events` (the engine's list would grow)."""
-        pop = getattr(self.engine, "pop_events", None)
-        if pop is not None:
-            events = list(pop())
-        elif self.engine.events:
-            events = list(self.engine.events)
-            self.engine.events.clear()
-        else:
-            return
-        self.engine_events += len(events)
+    def _note_events(self, events: list[Event]) -> None:
+        """Keep a step's engine events in the bounded :attr:`recent_events` (the run drained them)."""
         self.recent_events.extend(events)
 
     def _implausible(self, tension: np.ndarray, torque: np.ndarray, hookload: float) -> str | None:
@@ -899,12 +881,12 @@ class TwinCore:
                 f"load {self.breaking_load[e]:.4g} N there (limit {self.settings.breaking_load_factor:g} ×) at model "
                 f"time {self.model_time:.4f} s")
 
-    def _diverged(self, err: ConvergenceError) -> None:
+    def _diverged(self, err: ConvergenceError, step: StepResult) -> None:
         """Divergence: alarm, rebuild the engine from its initial state, go on."""
         self.divergences += 1
-        self._reinitialise("SOLVER DIVERGED", str(err))
+        self._reinitialise("SOLVER DIVERGED", str(err), step)
 
-    def _reinitialise(self, code: str, reason: str) -> None:
+    def _reinitialise(self, code: str, reason: str, step: StepResult) -> None:
         """Alarm ``code``, then rebuild the engine at rest under the current inputs (ERROR in /diagnostics)."""
         self.reinitialisations += 1
         self.last_reinitialisation = (self._steps, f"{code}: {reason}")
@@ -914,40 +896,20 @@ class TwinCore:
             f"({self.reinitialisations} re-initialisations so far)",
             reraise=True,
         )
-        self.engine = self._factory(self.scenario)
-        self._drain_engine_events()
-        self._snapshot = self.engine.snapshot()
-        self._snapshot_step = self._steps
+        self._note_events(self._run.replace_engine(self._factory(self.scenario)))
         if self._axial_mode is InputKind.WINCH_POSITION:
             counter = self._inputs[InputKind.WINCH_POSITION].value or 0.0
             self._position_offset = -counter
-        if self._steps % self.settings.publish_every == 0:
+        if step.due:
             self._emit_sample()
 
     def _emit_sample(self) -> None:
-        snap = self.snapshot
-        tension = np.asarray(snap.tension, dtype=float)
-        torque = np.asarray(snap.torque, dtype=float)
+        """The current state as a :class:`~athena_ros.run.Sample`, stamped with its ROS time."""
         limit = self.settings.max_pending
         if limit is not None and len(self._samples) >= limit:
             self._samples.popleft()
             self.dropped_samples += 1
-        self._samples.append(
-            Sample(
-                stamp_ns=self.model_stamp_ns,
-                model_time=self.model_time,
-                downhole_tension=float(tension[self.downhole_node]),
-                downhole_torque=float(torque[self.bottom_node]),
-                hookload=float(snap.hookload),
-                surface_torque=float(snap.surface_torque),
-                jar_state=jar_state_text(snap.jar_state),
-                jar_force=float(snap.jar_force),
-                tension=tension.copy(),
-                torque=torque.copy(),
-                iterations=int(snap.iterations),
-                converged=bool(snap.converged),
-            )
-        )
+        self._samples.append(self._run.sample(stamp_ns=self.model_stamp_ns, model_time=self.model_time))
 
     def pop_samples(self) -> list[Sample]:
         """Output samples produced since the last call (model time order)."""
@@ -1099,14 +1061,14 @@ class TwinCore:
                 "overruns": str(self.overruns),
                 "skipped_time_s": f"{self.skipped_ns / NS:.6f}",
                 "max_lag_s": f"{self.settings.max_lag:g}",
-                "step_cost_us": f"{(self.step_wall_time / self._steps * 1e6) if self._steps else 0.0:.3f}",
+                "step_cost_us": f"{(self.step_wall_time / self._steps / US) if self._steps else 0.0:.3f}",
                 "dropped_samples": str(self.dropped_samples),
                 "dropped_alarm_lines": str(self.dropped_alarms),
                 "coalesced_inputs": str(self.coalesced_inputs),
             }
         )
         if self.startup_step_cost is not None:
-            values["startup_step_cost_us"] = f"{self.startup_step_cost * 1e6:.3f}"
+            values["startup_step_cost_us"] = f"{self.startup_step_cost / US:.3f}"
         timing_level, timing_text = OK, "on time"
         if self.overruns:
             timing_level = WARN
@@ -1201,7 +1163,7 @@ def element_breaking_load(engine: Engine) -> np.ndarray:
     :mod:`athena_ros.model.sections` computes it.
     """
     area = np.asarray(engine.mesh.element_property("area"), dtype=float)
-    return np.maximum(area, 1e-12) * YIELD_STRESS
+    return np.maximum(area, MIN_STEEL_AREA) * YIELD_STRESS
 
 
 def window_stats(lags: Sequence[float]) -> dict[str, float]:

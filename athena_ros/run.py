@@ -1,0 +1,225 @@
+"""The one driver: an engine stepped in model time, with its statistics, output cadence and events.
+
+Every run of the model goes through :class:`Run`: ``athena simulate``
+(:func:`athena_ros.simulate.simulate`, scenario profiles → commands) and the twin core
+(:class:`athena_ros.twin.core.TwinCore`, live topics or a bag's inputs → commands; the live
+node and ``athena replay`` both drive it).  A :class:`Run` owns
+
+* the engine (replaced, not patched, on a re-initialisation: :meth:`Run.replace_engine`);
+* model time, ``time`` (s, the end of the last step) and the step count ``steps``;
+* the iteration statistics (:class:`RunStatistics`: steps, non-converged steps, the most
+  iterations of a step, wall time spent stepping, events);
+* the output cadence (:class:`Cadence`: one sample every ``output_interval`` of model time,
+  declared once, and the last step of a run);
+* the engine's events: drained with ``Engine.pop_events()`` after every step and returned with
+  that step's :class:`StepResult` (those of the engine's set-up come with the first step), so
+  nothing grows for the life of a long run;
+
+and emits one stream of :class:`Sample`: the values the twin publishes (downhole tension and
+torque at the engine's node points, hook load, surface torque, jar, the string profiles).  The
+bag export of a simulation and the twin's messages are built from these
+(:func:`athena_ros.twin.messages.sample_messages`), so live, replay, bag and CSV report the same
+numbers.
+
+What each caller keeps: the twin its clock lock, inputs, plausibility and alarms; ``simulate``
+its profiles and the CSV/plot channels.  No I/O and no ROS here.
+"""
+
+from __future__ import annotations
+
+import time as wallclock
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from athena_ros.errors import ConvergenceError
+from athena_ros.model.engine import Engine, Event, Snapshot, SurfaceCommand
+
+#: Nanoseconds per second (stamps are integer ns of the ROS clock).
+NS = 1_000_000_000
+
+#: An output time counts as reached when the model is within this fraction of the step before it
+#: (t ≥ t_out − CADENCE_TOLERANCE·dt): model times are sums of steps, not exact multiples.
+CADENCE_TOLERANCE = 1e-6
+
+
+class Cadence:
+    """One output every ``interval`` s of model time, and at the last step of a run.
+
+    The k-th output is due at the first step ending at or after ``k·interval`` (within
+    :data:`CADENCE_TOLERANCE` of the step); a step longer than the interval produces one output
+    and moves on to the next output time after it.  With ``interval = m·dt`` and fixed steps
+    this is every m-th step (the twin's ``publish_every``).
+    """
+
+    def __init__(self, interval: float) -> None:
+        if not interval > 0:
+            msg = f"output interval must be positive, got {interval!r}"
+            raise ValueError(msg)
+        self.interval = float(interval)
+        self._count = 1  # the next output is the count-th (t = 0 is output 0)
+
+    @property
+    def next_time(self) -> float:
+        """Model time of the next output, s."""
+        return self._count * self.interval
+
+    def due(self, t: float, dt: float, *, final: bool = False) -> bool:
+        """Whether the step ending at ``t`` (of length ``dt``) produces an output; ``final``: the run's last."""
+        slack = CADENCE_TOLERANCE * dt
+        if t < self.next_time - slack:
+            return final
+        while self.next_time <= t + slack:
+            self._count += 1
+        return True
+
+
+@dataclass
+class RunStatistics:
+    """What the steps of a run cost and how they converged."""
+
+    steps: int = 0
+    nonconverged_steps: int = 0
+    max_iterations: int = 0
+    step_wall_time: float = 0.0  # s, in Engine.step (failed steps included)
+    events: int = 0  # engine events drained so far
+
+    def add(self, iterations: int, converged: bool) -> None:
+        self.max_iterations = max(self.max_iterations, iterations)
+        if not converged:
+            self.nonconverged_steps += 1
+
+
+class StepResult(NamedTuple):
+    """One step: model time at its end, how it converged, its events, whether an output is due.
+
+    ``error`` is the :class:`ConvergenceError` of a step that diverged (the step counts; the
+    engine's state is unusable until :meth:`Run.replace_engine`); the caller decides: ``simulate``
+    raises it, the twin re-initialises.
+    """
+
+    time: float
+    iterations: int
+    converged: bool
+    events: list[Event]
+    due: bool
+    error: ConvergenceError | None = None
+
+
+class Sample(NamedTuple):
+    """One output sample: ROS stamp (ns), model time (s), the loads the twin publishes (SI).
+
+    ``downhole_tension`` is the tension at the downhole node's own point and ``downhole_torque``
+    the bottom's torque (``Snapshot.tension_at_node`` / ``torque_at_node``, what the probes of the
+    CSV report: a free bottom reads 0); ``tension``/``torque`` are the string profiles of the
+    CSV (``Snapshot.tension``/``torque``, per node the element above).
+    """
+
+    stamp_ns: int
+    model_time: float
+    downhole_tension: float
+    downhole_torque: float
+    hookload: float
+    surface_torque: float
+    jar_state: str
+    jar_force: float
+    tension: np.ndarray
+    torque: np.ndarray
+    iterations: int
+    converged: bool
+
+
+def sample_of(snapshot: Snapshot, *, stamp_ns: int, model_time: float, downhole_node: int) -> Sample:
+    """The :class:`Sample` of one snapshot (the downhole values at node points, module docstring)."""
+    tension = np.asarray(snapshot.tension, dtype=float)
+    torque = np.asarray(snapshot.torque, dtype=float)
+    at_tension = tension if snapshot.tension_at_node is None else np.asarray(snapshot.tension_at_node, dtype=float)
+    at_torque = torque if snapshot.torque_at_node is None else np.asarray(snapshot.torque_at_node, dtype=float)
+    return Sample(
+        stamp_ns=int(stamp_ns),
+        model_time=float(model_time),
+        downhole_tension=float(at_tension[downhole_node]),
+        downhole_torque=float(at_torque[-1]),
+        hookload=float(snapshot.hookload),
+        surface_torque=float(snapshot.surface_torque),
+        jar_state=str(snapshot.jar_state),
+        jar_force=float(snapshot.jar_force),
+        tension=tension.copy(),
+        torque=torque.copy(),
+        iterations=int(snapshot.iterations),
+        converged=bool(snapshot.converged),
+    )
+
+
+class Run:
+    """An engine advanced step by step (module docstring).
+
+    >>> run = Run(engine, output_interval=0.01, downhole_node=n)
+    >>> result = run.step(1e-3, SurfaceCommand(velocity=-1.0))
+    >>> if result.due: sample = run.sample(stamp_ns=...)
+    """
+
+    def __init__(self, engine: Engine, *, output_interval: float, downhole_node: int | None = None) -> None:
+        self.engine = engine
+        self.cadence = Cadence(output_interval)
+        self.statistics = RunStatistics()
+        self.time = 0.0
+        n_nodes = int(np.asarray(engine.node_md).size)
+        self.downhole_node = n_nodes - 1 if downhole_node is None else int(downhole_node)
+        self._snapshot: Snapshot | None = None
+
+    @property
+    def steps(self) -> int:
+        return self.statistics.steps
+
+    @property
+    def snapshot(self) -> Snapshot:
+        """The engine's :class:`Snapshot` of the current state (made once per step, when asked)."""
+        if self._snapshot is None:
+            self._snapshot = self.engine.snapshot()
+        return self._snapshot
+
+    def step(self, dt: float, command: SurfaceCommand, *, time: float | None = None,
+             final: bool = False) -> StepResult:
+        """One engine step of ``dt`` under ``command``; model time becomes ``time`` (default: + dt).
+
+        ``final`` marks the run's last step (an output is due whatever the cadence).
+        """
+        stats = self.statistics
+        wall = wallclock.perf_counter()
+        error: ConvergenceError | None = None
+        try:
+            self.engine.step(dt, command)
+        except ConvergenceError as err:
+            error = err
+        stats.step_wall_time += wallclock.perf_counter() - wall
+        stats.steps += 1
+        self.time = self.time + dt if time is None else float(time)
+        self._snapshot = None
+        due = self.cadence.due(self.time, dt, final=final)
+        if error is not None:
+            return StepResult(self.time, 0, False, [], due, error)
+        state = self.engine.state
+        iterations, converged = int(state.iterations), bool(state.converged)
+        stats.add(iterations, converged)
+        return StepResult(self.time, iterations, converged, self._drain(), due)
+
+    def sample(self, *, stamp_ns: int = 0, model_time: float | None = None) -> Sample:
+        """The :class:`Sample` of the current state (``stamp_ns``: its ROS time; offline, sim time)."""
+        when = self.time if model_time is None else model_time
+        return sample_of(self.snapshot, stamp_ns=stamp_ns, model_time=when, downhole_node=self.downhole_node)
+
+    def replace_engine(self, engine: Engine) -> list[Event]:
+        """Go on with ``engine`` (a re-initialisation); model time, statistics and cadence carry on.
+
+        Returns the new engine's events so far (its set-up), drained like a step's.
+        """
+        self.engine = engine
+        self._snapshot = None
+        return self._drain()
+
+    def _drain(self) -> list[Event]:
+        events = list(self.engine.pop_events())
+        self.statistics.events += len(events)
+        return events
