@@ -200,8 +200,7 @@ class Run:
         due = self.cadence.due(self.time, dt, final=final)
         if error is not None:
             return StepResult(self.time, 0, False, [], due, error)
-        state = self.engine.state
-        iterations, converged = int(state.iterations), bool(state.converged)
+        iterations, converged = _convergence(self.engine)
         stats.add(iterations, converged)
         return StepResult(self.time, iterations, converged, self._drain(), due)
 
@@ -223,3 +222,17 @@ class Run:
         events = list(self.engine.pop_events())
         self.statistics.events += len(events)
         return events
+
+
+def _convergence(engine: Engine) -> tuple[int, bool]:
+    """Iterations and convergence of the engine's last step.
+
+    An engine that reports them directly (``Engine.iterations`` / ``converged``, the compiled
+    engine: its ``state`` is a copy built on demand) is asked for them; else ``Engine.state``.
+    """
+    iterations = getattr(engine, "iterations", None)
+    converged = getattr(engine, "converged", None)
+    if iterations is not None and converged is not None:
+        return int(iterations), bool(converged)
+    state = engine.state
+    return int(state.iterations), bool(state.converged)
