@@ -11,13 +11,22 @@ __all__ = ["AthenaError", "BagError", "ConvergenceError", "ScenarioError", "load
 
 
 def __getattr__(name: str) -> object:
-    # Lazy so that `import athena_ros` stays cheap (no numba, pint or matplotlib import).
+    """``load_scenario`` and ``simulate`` on first use, so that ``import athena_ros`` stays cheap.
+
+    Importing the submodule ``athena_ros.simulate`` makes the import system set the package
+    attribute ``simulate`` to that module; the function is bound over it here, once, so that
+    ``from athena_ros import load_scenario, simulate`` always gives the function (the module
+    stays reachable as ``sys.modules["athena_ros.simulate"]`` and by ``from athena_ros.simulate import``).
+    """
     if name == "load_scenario":
         from athena_ros.scenario import load_scenario
 
-        return load_scenario
-    if name == "simulate":
+        value: object = load_scenario
+    elif name == "simulate":
         from athena_ros.simulate import simulate
 
-        return simulate
-    raise AttributeError(name)
+        value = simulate
+    else:
+        raise AttributeError(name)
+    globals()[name] = value
+    return value

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import csv
 import hashlib
+import importlib
 import json
 import os
 import resource
@@ -237,12 +238,12 @@ def test_interrupted_run_leaves_nothing(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
 ) -> None:
     """Ctrl-C during the run: exit 130, no target and no staging folder."""
-    import athena_ros.simulate
+    simulate_module = importlib.import_module("athena_ros.simulate")
 
     def interrupted(*_: object, **__: object) -> None:
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(athena_ros.simulate, "simulate", interrupted)
+    monkeypatch.setattr(simulate_module, "simulate", interrupted)
     out = tmp_path / "out"
     assert athena(simulate_args(scenario_file(tmp_path), out)) == 130
     assert not os.path.lexists(out)
