@@ -236,8 +236,14 @@ def test_cable_compression_alarm_when_slacking_off_fast() -> None:
     assert travel - 0.05 <= (alarms[0].stamp_ns - T0) / NS <= travel + 0.1
 
 
+SLANT_STICK_SLIP = Path(__file__).parents[1] / "config" / "scenarios" / "wireline_yoyo_slant_stick_slip.yaml"
+
+
 def test_solver_non_convergence_alarm() -> None:
-    scenario = live(DEMO_WELL)
+    """A step that hits the iteration cap counts and alarms.  The cap must bind for real: a frictionless
+    string converges in one solve (with the modes fixed a second would repeat it exactly, so the engine
+    stops there), so this is a slant well with wall friction (N depends on T) held stuck at rest."""
+    scenario = live(SLANT_STICK_SLIP)
     scenario = replace(scenario, solver=replace(scenario.solver, max_iterations=1))
     core = TwinCore(scenario, TwinSettings(dt=1e-3))
     core.start(T0)

@@ -330,7 +330,7 @@ class Engine:
         friction = scenario.friction
         #: (n+1,) μ_d and μ_s of each node (friction.intervals by md; the scalars in every node without them).
         self.mu_dynamic, mu_static = node_factors(mesh, friction)
-        #: The stuck-run test takes μ_s,i = mu_static · static_ratio[i] (stickslip.py): the largest μ_s
+        #: The stuck-run test takes μ_s,i = mu_static · static_ratio[i] (kernel.slipping_runs): the largest μ_s
         #: and each node's share of it, exactly 1.0 everywhere with one factor.
         self.mu_static = float(mu_static.max()) if mu_static.size else 0.0
         self.static_ratio = mu_static / self.mu_static if self.mu_static > 0.0 else np.ones_like(mu_static)
@@ -875,6 +875,24 @@ class Engine:
     def converged(self) -> bool:
         """Whether the last step converged within the iteration cap."""
         return bool(self._scalars[kernel.S_CONV])
+
+    @property
+    def element_tension(self) -> FloatArray:
+        """Element tension after the last step, N: a read-only view of the flat state, no copy.
+
+        For a caller that checks every step (the live twin's load alarms); valid until the next
+        step, so keep a copy if it must outlive it.  ``state.tension`` is the same values, copied.
+        """
+        view = self._nodes[kernel.R_TENSION, :-1]
+        view.flags.writeable = False
+        return view
+
+    @property
+    def element_torque(self) -> FloatArray:
+        """Element torque after the last step, N·m: a read-only view, as :attr:`element_tension`."""
+        view = self._nodes[kernel.R_TORQUE, :-1]
+        view.flags.writeable = False
+        return view
 
     # ------------------------------------------------------------------ the step
 

@@ -793,8 +793,8 @@ def slipping_runs(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatA
 
     (ρ_i = μ_s,i/μ_s, R_SRATIO; r̄ the plain mean radius where Σρ·N = 0); its
     nodes then slide in the direction ``−(F, T·r_i/r̄²)`` normalised (none if
-    that is zero).  The arithmetic of stickslip._slipping_pieces (main's
-    engine), without its allocations: a piece is decided when it ends.
+    that is zero).  The arithmetic of the pure-Python engine's stuck-run test
+    (the golden reference outputs), without its allocations: a piece is decided when it ends.
     """
     stuck, stuck_now = nodes[R_STUCK], nodes[R_STUCK_NOW]
     stick_u, stick_t = nodes[R_STICK_U], nodes[R_STICK_T]

@@ -851,12 +851,13 @@ class TwinCore:
         if step.error is not None:
             self._diverged(step.error, step)
             return
-        state = self.engine.state
-        problem = self._implausible(state.tension, state.torque, float(state.hookload))
+        # Views of the engine's flat state, not a State copy: this runs every step at 1 kHz.
+        tension, torque = self.engine.element_tension, self.engine.element_torque
+        problem = self._implausible(tension, torque, self.engine.hookload)
         if problem is not None:
             self._reinitialise("MODEL IMPLAUSIBLE", problem, step)
             return
-        self._check_loads(state.tension, state.torque, step.converged, step.iterations)
+        self._check_loads(tension, torque, step.converged, step.iterations)
         if step.due:
             self._emit_sample()
 
@@ -1086,7 +1087,7 @@ class TwinCore:
         for kind in InputKind:
             entries.append(self._input_diagnostic(kind, clock_ns))
         svalues = {
-            "iterations": str(int(self.engine.state.iterations)),
+            "iterations": str(self.engine.iterations),
             "max_iterations": str(self.max_iterations),
             "nonconverged_steps": str(self.nonconverged_steps),
             "divergences": str(self.divergences),
