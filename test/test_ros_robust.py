@@ -241,9 +241,16 @@ def test_use_sim_time_without_a_clock_is_an_error_until_the_clock_comes(domain: 
 
 
 def test_a_dt_that_cannot_run_in_real_time_warns_at_start(domain: int, tmp_path: Path) -> None:
-    """dt = 10 µs: one step of the pickup well costs several times that, so the node says so at once
-    (log warning, REAL TIME alarm, a WARN or ERROR timing status with the measured cost)."""
-    with TwinProcess(domain, _params(dt=1e-5), log=tmp_path / "twin.log") as twin, RosPeer(domain) as peer:
+    """dt = 1 µs on the pickup well meshed at 5 ft (2,283 elements): one step is O(n) work on every node (a
+    tri-diagonal solve over 2,284 nodes at least), far more than 1 µs on any machine (not a timing of this
+    one), so the node says so at once (log warning,
+    REAL TIME alarm, a WARN or ERROR timing status with the measured cost)."""
+    fine = tmp_path / "cable_pickup_5ft.yaml"
+    text = (SCENARIOS / "cable_pickup.yaml").read_text()
+    assert 'element_length: "50 ft"' in text
+    fine.write_text(text.replace('element_length: "50 ft"', 'element_length: "5 ft"'))
+    with TwinProcess(domain, _params(scenario=fine, dt=1e-6), log=tmp_path / "twin.log") as twin, \
+            RosPeer(domain) as peer:
         diagnostics = peer.subscribe(topics.DIAGNOSTICS)
         peer.wait_until(lambda: "cannot run in real time" in twin.output(), STARTUP, "the start-up warning")
 
@@ -253,7 +260,7 @@ def test_a_dt_that_cannot_run_in_real_time_warns_at_start(domain: int, tmp_path:
                     and "REAL TIME" in (diagnostic_values(msg, "athena_twin: alarms") or {}))
 
         peer.wait_until(diagnosed, WAIT, "REAL TIME in /diagnostics")
-        assert float(_value(diagnostics, "athena_twin: timing", "startup_step_cost_us")) > 10.0
+        assert float(_value(diagnostics, "athena_twin: timing", "startup_step_cost_us")) > 1.0
         assert twin.running, twin.output()
 
 
