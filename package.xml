@@ -31,6 +31,7 @@
   <!-- Python -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-numba</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>                       <!-- athena bench: the solve_ivp comparison; tests' references -->
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
@@ -42,7 +43,6 @@
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>
-  <test_depend>python3-scipy</test_depend>                       <!-- reference solutions in tests -->
   <test_depend>python3-mcap-ros2-support-pip</test_depend>       <!-- custom; decodes our bags in tests -->
   <test_depend>python3-setuptools</test_depend>                  <!-- test_packaging runs setup.py -->
   <test_depend>python3-packaging</test_depend>                   <!-- test_packaging reads requirements -->

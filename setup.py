@@ -47,6 +47,7 @@ INSTALL_REQUIRES = [
     "zstandard>=0.22",
     "rosbags>=0.11.9,<0.12",
     "mcap>=1.6,<2",
+    "scipy>=1.13",  # athena bench compares the engine with scipy.integrate.solve_ivp
 ]
 
 EXTRAS_REQUIRE = {
@@ -66,7 +67,6 @@ EXTRAS_REQUIRE = {
     "test": [
         "pytest>=9",
         "pytest-timeout>=2.4",
-        "scipy>=1.13",
         "mcap-ros2-support>=0.6",
         "setuptools>=80",
         "packaging>=26",

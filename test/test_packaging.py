@@ -63,6 +63,7 @@ DEPENDENCIES: dict[str, Dependency] = {
     "mcap": Dependency("python3-mcap-pip", "mcap"),
     "pint": Dependency("python3-pint-pip", "pint"),
     "zstandard": Dependency("python3-zstandard", "zstandard"),
+    "scipy": Dependency("python3-scipy", "scipy"),  # athena bench's solve_ivp comparison
     "rclpy": Dependency("rclpy", "ros-jazzy-rclpy", "ros"),
     "std_msgs": Dependency("std_msgs", "ros-jazzy-std-msgs", "ros"),
     "diagnostic_msgs": Dependency("diagnostic_msgs", "ros-jazzy-diagnostic-msgs", "ros"),
@@ -77,7 +78,6 @@ DEPENDENCIES: dict[str, Dependency] = {
     "launch_ros": Dependency("launch_ros", None),
     # imported by the tests only
     "pytest": Dependency("python3-pytest", "pytest", "test"),
-    "scipy": Dependency("python3-scipy", "scipy", "test"),
     "mcap_ros2": Dependency("python3-mcap-ros2-support-pip", "mcap-ros2-support", "test"),
     "setuptools": Dependency("python3-setuptools", "setuptools", "test"),
     "packaging": Dependency("python3-packaging", "packaging", "test"),

@@ -186,7 +186,9 @@ def test_subscribed_topics_arrive_and_decode(view: tuple[TwinProcess, RosPeer, F
                  "outputs, string/md and both measured hook loads", every=send)
     tension = [(t, _decode(d, topics.FLOAT64).data) for t, d in client.messages["/downhole/tension"]]
     stamps = [t for t, _ in tension]
-    assert all(math.isfinite(v) and v > 0 for _, v in tension)
+    # the pickup well's downhole probe is its stuck bottom: the hold's reaction, 0 while the string hangs
+    # at rest (the bottom is anchored where the free string hangs; README "What each probe reports")
+    assert tension and all(math.isfinite(v) and abs(v) < 1.0 for _, v in tension)
     # samples every 20 ms of model time (publish_rate 50), their log time being the model stamp
     assert all((b - a) % 20_000_000 == 0 and b > a for a, b in zip(stamps, stamps[1:], strict=False))
     md = _decode(client.messages["/string/md"][0][1], topics.FLOAT64_ARRAY)
