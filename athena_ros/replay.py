@@ -325,6 +325,9 @@ class ReplayResult:
     plot: dict[str, Envelope] = field(default_factory=dict)
     units: UnitSystem = UnitSystem.SI
     max_messages_held: int = 0
+    #: The twin core's residual statistics (measured − predicted at the measurement's time, SI):
+    #: :meth:`athena_ros.twin.residuals.ResidualTracker.summary`, as the live node's ``/diagnostics``.
+    residuals: dict[str, Any] = field(default_factory=dict)
 
     @property
     def time(self) -> np.ndarray:
@@ -595,7 +598,11 @@ class _Run:
             if self.writer is not None:
                 write_sample(self.writer, s)
         self.alarms.extend(events)
+        residuals = core.pop_residuals()
         if self.writer is not None:
+            for r in residuals:
+                self.writer.write(r.topic if r.topic.startswith("/") else "/" + r.topic, r.stamp_ns,
+                                  bags.float64(r.value))
             for a in events:
                 self.writer.write(topics.ALARMS.bag_name, a.stamp_ns, bags.string(a.line))
 
@@ -627,6 +634,7 @@ class _Run:
             plot=self.plot,
             units=self.units,
             max_messages_held=held,
+            residuals=core.residuals.summary(),
         )
 
 
@@ -744,6 +752,7 @@ def summary_dict(result: ReplayResult, scenario_name: str, *, units: UnitSystem 
         "inputs_used": result.inputs_used,
         "inputs_rejected": result.rejected,
         "comparisons": [c.as_dict(units) for c in result.comparisons],
+        "residuals": result.residuals,
         "alarms": [{"time_s": (a.stamp_ns - result.t0_ns) / NS, "line": a.line} for a in result.alarms],
         "divergences": result.divergences,
         "gaps": [g.as_dict() for g in result.gaps],

@@ -116,6 +116,10 @@ def _replay(args: argparse.Namespace) -> int:
         print(f"  {c.line(units)}")
     if not result.comparisons:
         print("  no surface/hookload or surface/torque in the bag: nothing to compare")
+    from athena_ros.twin.residuals import summary_lines
+
+    for line in summary_lines(result.residuals):
+        print(f"  {line}")
     for a in result.alarms:
         if a.raised:
             print(f"  t = {(a.stamp_ns - result.t0_ns) / 1e9:8.3f} s  {a.line}")

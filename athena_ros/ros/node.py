@@ -514,6 +514,8 @@ class TwinNode(Node):
         samples = self.core.pop_samples()
         for sample in samples:
             self._publish_sample(sample)
+        for residual in self.core.pop_residuals():  # measured − predicted (twin/residuals.py)
+            self._publish(topics.BY_NAME[residual.topic], Float64(data=residual.value), residual.stamp_ns)
         if self._view_md and self.view is not None:
             self._view_md = False
             self.view.log(self._resolved[topics.STRING_MD.name], serialize_message(float_array(self.core.node_md)),

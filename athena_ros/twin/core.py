@@ -99,6 +99,7 @@ from athena_ros.run import NS, Cadence, Run, Sample, StepResult
 from athena_ros.twin import topics
 from athena_ros.twin.diagnostics import DiagnosticEntry
 from athena_ros.twin.messages import default_downhole_node
+from athena_ros.twin.residuals import Residual, ResidualSettings, ResidualTracker
 from athena_ros.twin.topics import TopicSpec
 
 OK, WARN, ERROR, STALE = 0, 1, 2, 3
@@ -221,6 +222,8 @@ class TwinSettings:
     breaking_load_factor: float = 3.0
     max_pending: int | None = None
     limits: InputLimits = field(default_factory=InputLimits)
+    #: Measured vs predicted: deviation thresholds and hold (:mod:`athena_ros.twin.residuals`).
+    residuals: ResidualSettings = field(default_factory=ResidualSettings)
 
     def __post_init__(self) -> None:
         checks = [
@@ -332,7 +335,9 @@ RECENT_EVENTS = 256
 #: How long (model time) the model status stays ERROR after a re-initialisation, s.
 MODEL_ERROR_HOLD = 10.0
 #: Alarm codes (prefixes) that are conditions set and cleared explicitly, never by the hold time.
-HELD_ALARMS = ("STALE INPUT ", "INPUT TIMEOUT ", "NO CLOCK", "REAL TIME")
+HELD_ALARMS = ("STALE INPUT ", "INPUT TIMEOUT ", "NO CLOCK", "REAL TIME", "DEVIATION ")
+#: The measured inputs and the residual signal each is (:mod:`athena_ros.twin.residuals`).
+_RESIDUAL_SIGNAL = {InputKind.HOOKLOAD: "hookload", InputKind.TORQUE: "torque"}
 
 
 @dataclass
@@ -442,6 +447,8 @@ class TwinCore:
         self.coalesced_inputs = 0
         self.load_ratio = 0.0
         self.startup_step_cost: float | None = None
+        #: Measured − predicted hook load and torque, their statistics and the DEVIATION alarms.
+        self.residuals = ResidualTracker(settings.residuals)
 
     # -- the run
     @property
@@ -460,6 +467,7 @@ class TwinCore:
             cadence.due(self.model_time, self._dt)  # the next output after the current state
             self._run.cadence = cadence
         self._settings = settings
+        self.residuals.settings = settings.residuals
 
     def _publish_interval(self, settings: TwinSettings) -> float:
         """Model time between samples: a whole number of steps (every ``publish_every``-th step)."""
@@ -669,6 +677,9 @@ class TwinCore:
         else:
             entry.value = number
             entry.stamp_ns = at
+            if self._t0_ns is not None:
+                self.residuals.measurement(_RESIDUAL_SIGNAL[kind], number, at)
+                self._compare_measured()  # at once when the model is at its stamp already (a replay)
         return None
 
     def count_dropped(self, kind: InputKind, count: int) -> None:
@@ -858,8 +869,25 @@ class TwinCore:
             self._reinitialise("MODEL IMPLAUSIBLE", problem, step)
             return
         self._check_loads(tension, torque, step.converged, step.iterations)
+        if self.residuals.next_due_ns <= self.model_stamp_ns:
+            self._compare_measured()
         if step.due:
             self._emit_sample()
+
+    def _compare_measured(self) -> None:
+        """Measurements stamped at or before the current state against it (:mod:`athena_ros.twin.residuals`)."""
+        tracker = self.residuals
+        now = self.model_stamp_ns
+        if tracker.next_due_ns > now:
+            return
+        snapshot = self._run.snapshot
+        tracker.state(now, hookload=float(snapshot.hookload), torque=float(snapshot.surface_torque))
+        for change in tracker.pop_alarms():
+            self.set_condition(change.code, change.active, change.text, change.stamp_ns)
+
+    def pop_residuals(self) -> list[Residual]:
+        """Residuals (measured − predicted) computed since the last call."""
+        return self.residuals.pop()
 
     def _note_events(self, events: list[Event]) -> None:
         """Keep a step's engine events in the bounded :attr:`recent_events` (the run drained them)."""
@@ -1096,6 +1124,7 @@ class TwinCore:
         entries.append(DiagnosticEntry(solver_level, "athena_twin: solver", "converging" if solver_level == OK
                                        else "convergence problems", svalues))
         entries.append(self._model_diagnostic())
+        entries.append(self.residuals.diagnostic())
         active = self.active_alarms
         entries.append(
             DiagnosticEntry(

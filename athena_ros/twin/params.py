@@ -29,6 +29,7 @@ from pathlib import Path
 from athena_ros.errors import InputError
 from athena_ros.model.config import Scenario
 from athena_ros.twin.core import InputLimits, TwinSettings
+from athena_ros.twin.residuals import ResidualSettings
 
 ParamValue = str | float | bool | int
 
@@ -64,6 +65,7 @@ class ParamSpec:
 
 
 _LIMITS = InputLimits()
+_RESIDUALS = ResidualSettings()
 #: The twin's defaults, one place: the fields of :class:`~athena_ros.twin.core.TwinSettings` (and
 #: :class:`~athena_ros.twin.core.InputLimits` above); the parameters below read them.
 _SETTINGS: Mapping[str, object] = {f.name: f.default for f in fields(TwinSettings) if f.default is not MISSING}
@@ -119,6 +121,18 @@ PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec(name="input_delay", kind=float, default=0.05, unit="s", low=0.0, high=1.0,
               description="the model runs this far behind the clock, so that a stamped input (surface/joint_states) "
                           "arriving up to this late still takes effect at its stamp"),
+    ParamSpec(name="residual_threshold_hookload", kind=float, default=_RESIDUALS.threshold_hookload, unit="N",
+              low=1.0, high=1.0e7, read_only=False,
+              description="|measured - predicted| hook load beyond which, held for residual_hold, the DEVIATION "
+                          "alarm is raised (default 5 sigma of a rig load cell's noise, twin/residuals.py)"),
+    ParamSpec(name="residual_threshold_torque", kind=float, default=_RESIDUALS.threshold_torque, unit="N*m",
+              low=0.1, high=1.0e6, read_only=False,
+              description="|measured - predicted| surface torque beyond which, held for residual_hold, the "
+                          "DEVIATION alarm is raised (default 5 sigma of a top drive's torque noise)"),
+    ParamSpec(name="residual_hold", kind=float, default=_RESIDUALS.hold, unit="s", low=0.0, high=3600.0,
+              read_only=False,
+              description="how long a residual must stay beyond (then within) its threshold to raise (clear) "
+                          "the DEVIATION alarm"),
     ParamSpec(name="foxglove_port", kind=int, default=0, low=0, high=65535,
               description="TCP port of the embedded Foxglove WebSocket server (live view); 0 = off"),
     ParamSpec(name="foxglove_host", kind=str, default="127.0.0.1",
@@ -202,6 +216,9 @@ def settings_from(values: Mapping[str, ParamValue], scenario: Scenario) -> TwinS
         safe_working_load=swl if swl > 0 else None,
         breaking_load_factor=number("breaking_load_factor"),
         limits=limits,
+        residuals=ResidualSettings(threshold_hookload=number("residual_threshold_hookload"),
+                                   threshold_torque=number("residual_threshold_torque"),
+                                   hold=number("residual_hold")),
     )
 
 

@@ -112,6 +112,12 @@ STRING_TENSION = _output("string/tension", FLOAT64_ARRAY, "N", "effective tensio
 STRING_TORQUE = _output("string/torque", FLOAT64_ARRAY, "N*m", "torque per node, top to bottom")
 STRING_MD = _output("string/md", FLOAT64_ARRAY, "m", "measured depth of each node at rest", QosKind.LATCHED)
 ALARMS = _output("alarms", STRING, "", "human-readable alarm lines")
+#: Measured − predicted at the measurement's time (athena_ros.twin.residuals).
+HOOKLOAD_RESIDUAL = _output("surface/hookload/residual", FLOAT64, "N", "measured - predicted hook load")
+TORQUE_RESIDUAL = _output("surface/torque/residual", FLOAT64, "N*m", "measured - predicted surface torque")
+#: Live calibration (athena_ros.twin.calibration): [mu, sigma] per fitted factor, layout labels name them.
+FRICTION_ESTIMATE = _output("friction/estimate", FLOAT64_ARRAY, "",
+                            "rolling calibrated friction factor(s) and 1-sigma: [mu, sigma] per factor")
 DIAGNOSTICS = TopicSpec(
     name="/diagnostics",
     msgtype=DIAGNOSTIC_ARRAY,
@@ -143,7 +149,9 @@ SAMPLE_OUTPUTS: tuple[TopicSpec, ...] = (
     STRING_TENSION,
     STRING_TORQUE,
 )
-OUTPUTS: tuple[TopicSpec, ...] = SAMPLE_OUTPUTS + (STRING_MD, ALARMS)
+#: Outputs of the measured-vs-predicted comparison and the live calibration (event-driven).
+RESIDUAL_OUTPUTS: tuple[TopicSpec, ...] = (HOOKLOAD_RESIDUAL, TORQUE_RESIDUAL)
+OUTPUTS: tuple[TopicSpec, ...] = SAMPLE_OUTPUTS + (STRING_MD, ALARMS) + RESIDUAL_OUTPUTS + (FRICTION_ESTIMATE,)
 ALL_TOPICS: tuple[TopicSpec, ...] = INPUTS + OUTPUTS + (DIAGNOSTICS,)
 
 BY_NAME: Mapping[str, TopicSpec] = {t.name: t for t in ALL_TOPICS + (CLOCK_TOPIC,)}
