@@ -1,10 +1,13 @@
 #!/usr/bin/env python3
 """Bench of the live twin: real-time factor, tick lag and CPU share at 1 ms model dt on the bundled well.
 
-    .venv/bin/python bench/bench_twin.py [--seconds 30] [--dt 0.001] [--no-record] [--json out.json]
+    .venv/bin/python bench/bench_twin.py [--seconds 30] [--dt 0.001] [--elements 1000] [--no-record]
+                                         [--json out.json]
 
 Starts ``athena_twin`` as its own process (wall time, Fast DDS, a private
-domain) on ``config/bags/demo_wireline_jarring.yaml``, publishes a scripted
+domain) on ``config/bags/demo_wireline_jarring.yaml`` (``--elements N``: the
+same well with ``solver.element_length`` set so that it has about N elements,
+the issue-9 target case is ``--elements 1000``), publishes a scripted
 winch speed at 50 Hz from this process (pick up / slack off at 60 ft/min,
 as a jarring job does), and reads the node's ``/diagnostics`` (1 Hz
 windows) for ``--seconds``.  The first two windows (start-up) are left out.
@@ -18,8 +21,16 @@ Reported:
   and the worst single tick;
 * CPU share — the node's CPU time per wall second (1.0 = one core), from
   its own accounting and from /proc;
-* step cost — wall time per engine step inside the node, µs;
+* step cost — wall time per model step inside the node, µs: the engine's
+  step, and the whole of ``TwinCore.advance_to`` per step (engine + the
+  core's own work: inputs, commands, plausibility and load alarms, samples);
+  their difference is the twin's overhead per step;
+* tick cost — wall time of one tick callback (advance, publishing and
+  recording the samples and alarm lines), mean and 99th percentile, µs;
 * overruns — ticks that found the model more than ``max_lag`` behind.
+
+Timing on a shared machine varies with its load: compare runs made one after
+the other, and read the load average printed with the figures.
 """
 
 from __future__ import annotations
@@ -55,6 +66,24 @@ def winch_speed(t: float) -> float:
     return 0.0
 
 
+def scenario_with_elements(elements: int, folder: Path) -> tuple[Path, int]:
+    """The demo well with ``solver.element_length`` = string length / ``elements`` (a file in ``folder``).
+
+    Returns the file and the element count its mesh really has (each section gets whole elements).
+    """
+    import yaml
+
+    from athena_ros.model.engine import Engine
+    from athena_ros.scenario import load_scenario
+
+    length = sum(section.length for section in load_scenario(WELL, live=True).string)
+    raw = yaml.safe_load(WELL.read_text(encoding="utf-8"))
+    raw["solver"]["element_length"] = f"{length / elements!r} m"
+    out = folder / f"{WELL.stem}_{elements}_elements.yaml"
+    out.write_text(yaml.safe_dump(raw, sort_keys=False), encoding="utf-8")
+    return out, int(Engine(load_scenario(out, live=True)).node_md.size) - 1
+
+
 def cpu_seconds(pid: int) -> float:
     """utime + stime of a process from /proc, s."""
     fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
@@ -66,6 +95,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seconds", type=float, default=30.0, help="measured run length, s (default 30)")
     parser.add_argument("--dt", type=float, default=0.001, help="model step, s (default 0.001)")
     parser.add_argument("--tick-rate", type=float, default=250.0, help="node tick rate, Hz (default 250)")
+    parser.add_argument("--elements", type=int, default=None,
+                        help="mesh the well into about this many elements (default: the file's 50 ft elements)")
     parser.add_argument("--no-record", action="store_true", help="run the node without recording")
     parser.add_argument("--domain-id", type=int, default=None)
     parser.add_argument("--json", type=Path, help="also write the results as JSON here")
@@ -75,8 +106,18 @@ def main(argv: list[str] | None = None) -> int:
 
     with domain_id() as free:
         domain = args.domain_id if args.domain_id is not None else int(free)
+    if args.elements is not None and args.elements < 1:
+        parser.error(f"--elements must be at least 1, got {args.elements}")
     with tempfile.TemporaryDirectory() as tmp:
-        params = {"scenario": WELL, "dt": args.dt, "tick_rate": args.tick_rate, "record": not args.no_record,
+        well = WELL
+        if args.elements is not None:
+            well, elements = scenario_with_elements(args.elements, Path(tmp))
+        else:
+            from athena_ros.model.engine import Engine
+            from athena_ros.scenario import load_scenario
+
+            elements = int(Engine(load_scenario(WELL, live=True)).node_md.size) - 1
+        params = {"scenario": well, "dt": args.dt, "tick_rate": args.tick_rate, "record": not args.no_record,
                   "record_dir": tmp, "publish_rate": 50.0}
         with TwinProcess(domain, params, log=Path(tmp) / "twin.log") as twin, RosPeer(domain, "bench") as peer:
             diagnostics = peer.subscribe(topics.DIAGNOSTICS)
@@ -97,8 +138,16 @@ def main(argv: list[str] | None = None) -> int:
     p99 = [float(t["lag_p99_s"]) for t in rows]
     worst = [float(t["lag_max_s"]) for t in rows]
     cpu = [float(t["cpu_share"]) for t in rows]
+
+    def mean_of(key: str) -> float:
+        found = [float(t[key]) for t in rows if key in t]
+        return statistics.fmean(found) if found else math.nan
+
+    engine_us = mean_of("window_step_cost_us")
+    advance_us = mean_of("window_advance_cost_us")
     result = {
         "well": str(WELL.relative_to(ROOT)),
+        "elements": elements,
         "dt_s": args.dt,
         "tick_rate_hz": args.tick_rate,
         "record": not args.no_record,
@@ -111,17 +160,28 @@ def main(argv: list[str] | None = None) -> int:
         "cpu_share_node": statistics.fmean(cpu),
         "cpu_share_proc": (cpu1 - cpu0) / (wall1 - wall0),
         "step_cost_us": float(rows[-1]["step_cost_us"]),
+        "engine_step_us": engine_us,
+        "advance_per_step_us": advance_us,
+        "twin_overhead_per_step_us": advance_us - engine_us,
+        "tick_cost_mean_us": mean_of("tick_cost_mean_us"),
+        "tick_cost_p99_us": max((float(t["tick_cost_p99_us"]) for t in rows if "tick_cost_p99_us" in t),
+                                default=math.nan),
         "overruns": int(rows[-1]["overruns"]),
         "cpus": os.cpu_count(),
+        "load_average": os.getloadavg()[0],
     }
-    print(f"athena_twin bench: {result['well']}, dt {args.dt * 1e3:g} ms, tick {args.tick_rate:g} Hz, "
-          f"record {'on' if result['record'] else 'off'}, {len(rows)} one-second windows, {os.cpu_count()} CPUs")
+    print(f"athena_twin bench: {result['well']}, {elements} elements, dt {args.dt * 1e3:g} ms, "
+          f"tick {args.tick_rate:g} Hz, record {'on' if result['record'] else 'off'}, {len(rows)} one-second "
+          f"windows, {os.cpu_count()} CPUs, load average {result['load_average']:.2f}")
     print(f"  real-time factor   mean {result['real_time_factor_mean']:.4f}   min {result['real_time_factor_min']:.4f}")
     print(f"  tick lag p99       median {result['tick_lag_p99_s_median'] * 1e3:.2f} ms   "
           f"worst window {result['tick_lag_p99_s_worst'] * 1e3:.2f} ms   worst tick {result['tick_lag_max_s'] * 1e3:.2f} ms")
     print(f"  CPU share          {result['cpu_share_node']:.3f} of a core (node) / "
           f"{result['cpu_share_proc']:.3f} (/proc)")
-    print(f"  step cost          {result['step_cost_us']:.1f} µs per engine step   overruns {result['overruns']}")
+    print(f"  step cost          engine {engine_us:.1f} µs + twin {advance_us - engine_us:.1f} µs = "
+          f"{advance_us:.1f} µs per model step (whole run: engine {result['step_cost_us']:.1f} µs)")
+    print(f"  tick cost          mean {result['tick_cost_mean_us']:.0f} µs   worst window p99 "
+          f"{result['tick_cost_p99_us']:.0f} µs   overruns {result['overruns']}")
     if args.json:
         args.json.write_text(json.dumps(result, indent=2) + "\n")
     return 0

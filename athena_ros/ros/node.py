@@ -237,6 +237,9 @@ class TwinNode(Node):
         self._diag_timer = self.create_timer(DIAGNOSTICS_PERIOD, self._publish_diagnostics, clock=self._steady)
         self._lags: deque[float] = deque(maxlen=10_000)
         self._tick_periods: deque[float] = deque(maxlen=10_000)
+        #: Wall time of each tick callback and of its advance_to (s), for the window's cost split.
+        self._tick_costs: deque[float] = deque(maxlen=10_000)
+        self._advance_wall = 0.0
         self._last_tick_wall: float | None = None
         self._last_clock: int | None = None
         self._window = self._window_start()
@@ -357,7 +360,8 @@ class TwinNode(Node):
     def _window_start(self) -> dict[str, float]:
         return {"wall": time.monotonic(), "cpu": time.process_time(), "model": self.core.model_time,
                 "clock": float(self.now_ns() or 0), "ticks": 0.0, "skipped": float(self.core.skipped_ns),
-                "steps": float(self.core.steps), "step_wall": self.core.step_wall_time}
+                "steps": float(self.core.steps), "step_wall": self.core.step_wall_time,
+                "advance_wall": self._advance_wall}
 
     def _on_clock(self, msg: ClockMsg) -> None:
         self._clock_ns = int(msg.clock.sec) * NS + int(msg.clock.nanosec)
@@ -485,6 +489,7 @@ class TwinNode(Node):
                 self.core.count_dropped(kind, lost)
 
     def _tick(self) -> None:
+        tick_begin = time.perf_counter()
         wall = time.monotonic()
         if self._last_tick_wall is not None:
             self._tick_periods.append(wall - self._last_tick_wall)
@@ -508,7 +513,9 @@ class TwinNode(Node):
                     "it catches up", throttle_duration_sec=5.0)
             self._take_joint_states()
             # a clock behind the model holds it (advance_to takes no step then)
-            self.core.advance_to(self.target_ns(now), deadline=time.perf_counter() + TICK_BUDGET)
+            begin = time.perf_counter()
+            self.core.advance_to(self.target_ns(now), deadline=begin + TICK_BUDGET)
+            self._advance_wall += time.perf_counter() - begin
         self._last_clock = now
         self.ticks += 1
         samples = self.core.pop_samples()
@@ -526,6 +533,7 @@ class TwinNode(Node):
         after = self.now_ns()
         if after is not None:
             self._lags.append(max(0, self.target_ns(after) - self.core.model_stamp_ns) / NS)
+        self._tick_costs.append(time.perf_counter() - tick_begin)
 
     def _publish_alarms(self) -> None:
         for event in self.core.pop_alarms():
@@ -566,8 +574,10 @@ class TwinNode(Node):
         skipped = (now["skipped"] - w["skipped"]) / NS
         lags = list(self._lags)
         periods = list(self._tick_periods)
+        costs = sorted(self._tick_costs)
         self._lags.clear()
         self._tick_periods.clear()
+        self._tick_costs.clear()
         self._window = now
         steps = now["steps"] - w["steps"]
         values = {
@@ -581,6 +591,11 @@ class TwinNode(Node):
         }
         if steps > 0:
             values["window_step_cost_us"] = (now["step_wall"] - w["step_wall"]) / steps / US
+            # the whole of advance_to per step: engine + the twin core's own work (inputs, checks, samples)
+            values["window_advance_cost_us"] = (now["advance_wall"] - w["advance_wall"]) / steps / US
+        if costs:
+            values["tick_cost_mean_us"] = sum(costs) / len(costs) / US
+            values["tick_cost_p99_us"] = costs[min(len(costs) - 1, int(0.99 * len(costs)))] / US
         values.update(window_stats(lags))
         if periods:
             values["tick_period_p99_s"] = float(sorted(periods)[min(len(periods) - 1, int(0.99 * len(periods)))])
