@@ -10,12 +10,15 @@ docs/outputs.md "Units").
 
 Columns, in order: ``time_s``; for every probe ``PROBE.tension_U``,
 ``PROBE.torque_U``, ``PROBE.displacement_U``, ``PROBE.velocity_U``,
-``PROBE.rpm_rpm``, ``PROBE.normal_force_U``, ``PROBE.stuck`` (0/1); then
-``hookload_U``, ``surface_torque_U``, ``jar.state``, ``jar.force_U``,
+``PROBE.rpm_rpm``, ``PROBE.normal_force_U``, ``PROBE.stuck`` (0/1), ``PROBE.md_U`` (where
+the probe is in the hole now); then ``hookload_U``, ``length_in_hole_U``, ``surface_torque_U``, ``jar.state``, ``jar.force_U``,
 ``jar.position_U``, ``max_torque_U``, ``max_torque_md_U``, ``stuck_nodes``,
 ``iterations``, and after the contract's columns ``max_tension_U``,
 ``max_tension_md_U``, ``converged`` (0/1) and ``buckling.SECTION`` per
 section (0 none, 1 sinusoidal, 2 helical).
+
+An ``md`` probe's cells are empty while no string is at its depth (athena_ros/depth.py); its
+``md`` column is its fixed depth throughout.
 """
 
 from __future__ import annotations
@@ -42,10 +45,12 @@ _PROBE_COLUMNS: tuple[tuple[str, Quantity | None, str | None], ...] = (
     ("rpm", None, "rpm"),
     ("normal_force", Quantity.FORCE, None),
     ("stuck", None, None),
+    ("md", Quantity.LENGTH, None),
 )
 
 _GLOBAL_COLUMNS: tuple[tuple[str, Quantity | None], ...] = (
     ("hookload", Quantity.FORCE),
+    ("length_in_hole", Quantity.LENGTH),
     ("surface_torque", Quantity.TORQUE),
     ("jar.state", None),
     ("jar.force", Quantity.FORCE),
@@ -97,7 +102,8 @@ def write_timeseries(result: SimulationResult, path: Path, system: UnitSystem) -
 
 def _cell(value: object) -> str:
     if isinstance(value, (float, np.floating)):
-        return f"{float(value):.9g}"
+        number = float(value)
+        return "" if math.isnan(number) else f"{number:.9g}"  # NaN: an md probe with no string there
     return str(value)
 
 
@@ -112,8 +118,12 @@ def summary(result: SimulationResult, system: UnitSystem) -> dict[str, Any]:
     def extreme(channel: str, unit: Any, *, absolute: bool = False, quantity: Quantity = Quantity.FORCE,
                 values: np.ndarray | None = None) -> dict[str, Any]:
         values = result[channel] if values is None else values
-        index_max = int(np.argmax(np.abs(values) if absolute else values))
-        index_min = int(np.argmin(values))
+        values = np.asarray(values, dtype=float)
+        if not np.any(np.isfinite(values)):  # an md probe the string never reached
+            return {"max": None, "max_time_s": None, "min": None, "min_time_s": None, "unit": unit.suffix,
+                    "display": {"max": None, "min": None, "unit": DISPLAY_UNITS[system][quantity].label}}
+        index_max = int(np.nanargmax(np.abs(values) if absolute else values))
+        index_min = int(np.nanargmin(values))
         shown = DISPLAY_UNITS[system][quantity]
         return {
             "max": float(values[index_max] * unit.factor),
@@ -138,6 +148,9 @@ def summary(result: SimulationResult, system: UnitSystem) -> dict[str, Any]:
     i_q = int(np.argmax(np.abs(result["max_torque"])))
     extremes["max_torque"]["md"] = float(result["max_torque_md"][i_q] * length.factor)
     extremes["md_unit"] = length.suffix
+    if "tool_md" in result.depth:
+        extremes["tool_md"] = extreme("tool_md", length, quantity=Quantity.LENGTH)
+        extremes["length_in_hole"] = extreme("length_in_hole", length, quantity=Quantity.LENGTH)
     for probe in result.probe_names:
         extremes[f"{probe}.tension"] = extreme(f"{probe}.tension", force)
         extremes[f"{probe}.torque"] = extreme(f"{probe}.torque", torque, absolute=True, quantity=Quantity.TORQUE)
@@ -160,6 +173,7 @@ def summary(result: SimulationResult, system: UnitSystem) -> dict[str, Any]:
             if e.kind.startswith("jar_")
         ],
         "events": [{"time_s": e.time, "event": e.kind, "detail": e.detail} for e in result.events],
+        "depth": depth_summary(result, system),
         "convergence": {
             "nonconverged_steps": result.nonconverged_steps,
             "max_iterations": result.max_iterations,
@@ -167,6 +181,36 @@ def summary(result: SimulationResult, system: UnitSystem) -> dict[str, Any]:
         },
         "warnings": list(result.warnings),
     }
+
+
+#: Engine events of the string in the hole (payout / pull-in, the hole bottom): listed in ``depth.events``.
+DEPTH_EVENTS = ("td_tag", "td_lift_off", "pulled_out")
+
+
+def depth_summary(result: SimulationResult, system: UnitSystem) -> dict[str, Any]:
+    """Where the string went: TD, the tool's MD at start and end and its deepest / shallowest (with
+    times), the length in the hole at start and end, and the TD tag / lift-off / pulled-out events."""
+    length = OUTPUT_UNITS[system][Quantity.LENGTH]
+    out: dict[str, Any] = {"unit": length.suffix, "td": float(result.scenario.well.depth * length.factor)}
+    tool = np.asarray(result.depth.get("tool_md", np.zeros(0)), dtype=float)
+    in_hole = np.asarray(result.depth.get("length_in_hole", np.zeros(0)), dtype=float)
+    if tool.size and np.all(np.isfinite(tool)):
+        deepest, shallowest = int(np.argmax(tool)), int(np.argmin(tool))
+        out.update({
+            "tool_md_start": float(tool[0] * length.factor),
+            "tool_md_end": float(tool[-1] * length.factor),
+            "tool_md_max": float(tool[deepest] * length.factor),
+            "tool_md_max_time_s": float(result.time[deepest]),
+            "tool_md_min": float(tool[shallowest] * length.factor),
+            "tool_md_min_time_s": float(result.time[shallowest]),
+        })
+    if in_hole.size and np.all(np.isfinite(in_hole)):
+        out["length_in_hole_start"] = float(in_hole[0] * length.factor)
+        out["length_in_hole_end"] = float(in_hole[-1] * length.factor)
+    out["events"] = [{"time_s": e.time, "event": e.kind, "detail": e.detail}
+                     for e in result.events if e.kind in DEPTH_EVENTS]
+    out["td_tags"] = sum(1 for e in result.events if e.kind == "td_tag")
+    return out
 
 
 def write_summary(result: SimulationResult, path: Path, system: UnitSystem) -> None:
@@ -224,7 +268,8 @@ def _surface_motion_panel(ax: Any, result: SimulationResult, system: UnitSystem)
 
 
 def write_plots(result: SimulationResult, out: Path, system: UnitSystem) -> list[Path]:
-    """``tension.png``, ``torque.png`` at the probes against time and ``well_path.png``.
+    """``tension.png``, ``torque.png`` at the probes against time, ``depth.png`` (the tool's MD and the
+    length in the hole against time, and the hook load against the tool's MD) and ``well_path.png``.
 
     The tension and torque plots have the commanded surface motion above
     them (axial speed, + into the hole, and RPM where the run rotates), and
@@ -270,6 +315,9 @@ def _write_plots(result: SimulationResult, out: Path, system: UnitSystem) -> lis
         plt.close(fig)
         written.append(path)
 
+    if "tool_md" in result.depth:
+        written.append(_depth_plot(result, out, system, name))
+
     well = WellPath.from_spec(result.scenario.well)
     md = np.linspace(0.0, result.scenario.well.depth, 600)
     xyz = well.position(md) * length.factor
@@ -279,6 +327,12 @@ def _write_plots(result: SimulationResult, out: Path, system: UnitSystem) -> lis
     bottom_md = result.node_md[-1]
     tip = well.position(np.array([bottom_md]))[0] * length.factor
     ax.plot([math.hypot(tip[0], tip[1])], [tip[2]], "rv", label=f"string bottom ({bottom_md * length.factor:.0f} {length.label} MD)")
+    tool = np.asarray(result.depth.get("tool_md", np.zeros(0)), dtype=float)
+    if tool.size and np.all(np.isfinite(tool)) and abs(float(tool.max()) - bottom_md) > 1e-3 * max(bottom_md, 1.0):
+        deepest = min(float(tool.max()), result.scenario.well.depth)
+        tip = well.position(np.array([deepest]))[0] * length.factor
+        ax.plot([math.hypot(tip[0], tip[1])], [tip[2]], "kv", mfc="none",
+                label=f"deepest tool position ({deepest * length.factor:.0f} {length.label} MD)")
     ax.invert_yaxis()
     ax.set_xlabel(f"horizontal displacement ({length.label})")
     ax.set_ylabel(f"TVD ({length.label})")
@@ -292,3 +346,42 @@ def _write_plots(result: SimulationResult, out: Path, system: UnitSystem) -> lis
     plt.close(fig)
     written.append(path)
     return written
+
+
+def _depth_plot(result: SimulationResult, out: Path, system: UnitSystem, name: str) -> Path:
+    """``depth.png``: the tool's MD and the length of string in the hole against time (depth down, TD
+    dashed), and the hook load against the tool's MD (a trip's broomstick as the dynamic model draws it)."""
+    import matplotlib.pyplot as plt
+
+    force = DISPLAY_UNITS[system][Quantity.FORCE]
+    length = DISPLAY_UNITS[system][Quantity.LENGTH]
+    tool = np.asarray(result["tool_md"], dtype=float) * length.factor
+    in_hole = np.asarray(result["length_in_hole"], dtype=float) * length.factor
+    td = result.scenario.well.depth * length.factor
+    fig, (time_ax, load_ax) = plt.subplots(1, 2, figsize=(12, 6), constrained_layout=True)
+    time_ax.plot(result.time, tool, color="k", lw=1.6, label="tool MD")
+    time_ax.plot(result.time, in_hole, color="tab:blue", lw=1.0, ls="--", label="length in the hole")
+    time_ax.axhline(td, color="tab:red", lw=0.8, ls=":", label=f"TD ({td:.0f} {length.label})")
+    time_ax.invert_yaxis()
+    time_ax.set_xlabel("time (s)")
+    time_ax.set_ylabel(f"measured depth ({length.label})")
+    time_ax.grid(True, alpha=0.3)
+    time_ax.legend(fontsize="small", loc="best")
+    time_ax.set_title("where the string is", fontsize="medium")
+    speed = np.asarray(result.surface_velocity, dtype=float)
+    hook = np.asarray(result["hookload"], dtype=float) * force.factor
+    for mask, colour, label in ((speed > 0.0, "tab:green", "running in"), (speed < 0.0, "tab:orange", "pulling out"),
+                                (speed == 0.0, "0.5", "stopped")):
+        if np.any(mask):
+            load_ax.plot(tool[mask], hook[mask], ".", ms=2.5, color=colour, label=label)
+    load_ax.set_xlabel(f"tool MD ({length.label})")
+    load_ax.set_ylabel(f"hook load ({force.label})")
+    load_ax.grid(True, alpha=0.3)
+    load_ax.legend(fontsize="small", loc="best", markerscale=4)
+    load_ax.set_title("hook load against depth", fontsize="medium")
+    fig.suptitle(f"Depth — {name}")
+    path = out / "depth.png"
+    with writing(path):
+        fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

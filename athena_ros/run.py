@@ -27,12 +27,14 @@ its profiles and the CSV/plot channels.  No I/O and no ROS here.
 
 from __future__ import annotations
 
+import math
 import time as wallclock
 from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 
+import athena_ros.depth as depth
 from athena_ros.errors import ConvergenceError
 from athena_ros.model.engine import Engine, Event, Snapshot, SurfaceCommand
 
@@ -128,9 +130,18 @@ class Sample(NamedTuple):
     torque: np.ndarray
     iterations: int
     converged: bool
+    #: Where the string is (athena_ros/depth.py): the tool's current MD (``downhole/md``), m; the rest
+    #: length of string in the hole, m; every node's current MD (``string/md``), m; the engine's
+    #: topology version (``string/md`` is republished when it changes).
+    tool_md: float = math.nan
+    length_in_hole: float = math.nan
+    node_md: np.ndarray | None = None
+    topology_version: int = 0
 
 
-def sample_of(snapshot: Snapshot, *, stamp_ns: int, model_time: float, downhole_node: int) -> Sample:
+def sample_of(snapshot: Snapshot, *, stamp_ns: int, model_time: float, downhole_node: int,
+              node_md: np.ndarray | None = None, tool_md: float | None = None,
+              length_in_hole: float = math.nan, topology_version: int = 0) -> Sample:
     """The :class:`Sample` of one snapshot (the downhole values at node points, module docstring)."""
     tension = np.asarray(snapshot.tension, dtype=float)
     torque = np.asarray(snapshot.torque, dtype=float)
@@ -149,6 +160,10 @@ def sample_of(snapshot: Snapshot, *, stamp_ns: int, model_time: float, downhole_
         torque=torque.copy(),
         iterations=int(snapshot.iterations),
         converged=bool(snapshot.converged),
+        tool_md=float(tool_md) if tool_md is not None else (math.nan if node_md is None else float(node_md[-1])),
+        length_in_hole=float(length_in_hole),
+        node_md=node_md,
+        topology_version=int(topology_version),
     )
 
 
@@ -160,14 +175,28 @@ class Run:
     >>> if result.due: sample = run.sample(stamp_ns=...)
     """
 
-    def __init__(self, engine: Engine, *, output_interval: float, downhole_node: int | None = None) -> None:
+    def __init__(self, engine: Engine, *, output_interval: float, downhole_node: int | None = None,
+                 downhole_probe: str | None = None) -> None:
         self.engine = engine
         self.cadence = Cadence(output_interval)
         self.statistics = RunStatistics()
         self.time = 0.0
-        n_nodes = int(np.asarray(engine.node_md).size)
-        self.downhole_node = n_nodes - 1 if downhole_node is None else int(downhole_node)
+        n_nodes = depth.node_count(engine)
+        #: The downhole node counted from the bottom: nodes enter and leave at the surface
+        #: (payout / pull-in), so a node below the top section keeps this count.
+        self._downhole_from_bottom = 0 if downhole_node is None else n_nodes - 1 - int(downhole_node)
+        #: A named downhole probe follows its node (``Engine.probe_nodes``, kept current).
+        self._downhole_probe = downhole_probe or None
         self._snapshot: Snapshot | None = None
+
+    @property
+    def downhole_node(self) -> int:
+        """The node ``downhole/tension`` reads now (it follows the string as nodes enter at the surface)."""
+        if self._downhole_probe is not None:
+            node = self.engine.probe_nodes.get(self._downhole_probe)
+            if node is not None:
+                return int(node)
+        return max(0, depth.node_count(self.engine) - 1 - self._downhole_from_bottom)
 
     @property
     def steps(self) -> int:
@@ -207,7 +236,12 @@ class Run:
     def sample(self, *, stamp_ns: int = 0, model_time: float | None = None) -> Sample:
         """The :class:`Sample` of the current state (``stamp_ns``: its ROS time; offline, sim time)."""
         when = self.time if model_time is None else model_time
-        return sample_of(self.snapshot, stamp_ns=stamp_ns, model_time=when, downhole_node=self.downhole_node)
+        snapshot = self.snapshot
+        node_md = depth.current_node_md(self.engine, snapshot)
+        return sample_of(snapshot, stamp_ns=stamp_ns, model_time=when, downhole_node=self.downhole_node,
+                         node_md=node_md, tool_md=depth.tool_md(self.engine, node_md),
+                         length_in_hole=depth.length_in_hole(self.engine),
+                         topology_version=depth.topology_version(self.engine))
 
     def replace_engine(self, engine: Engine) -> list[Event]:
         """Go on with ``engine`` (a re-initialisation); model time, statistics and cadence carry on.

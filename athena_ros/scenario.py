@@ -1197,7 +1197,9 @@ def _refine(value: _Value, duration: float, *, dt: float) -> tuple[RefineWindow,
     return tuple(windows)
 
 
-def _probes(value: _Value, string_length: float) -> tuple[tuple[Probe, _Value], ...]:
+def _probes(value: _Value, td: float) -> tuple[tuple[Probe, _Value], ...]:
+    """The ``md`` probes: fixed depths in the hole (scenario.md), anywhere down to TD (empty while no
+    string is at their depth)."""
     probes = []
     items = value.sequence()
     if len(items) > limits.MAX_PROBES:
@@ -1207,9 +1209,9 @@ def _probes(value: _Value, string_length: float) -> tuple[tuple[Probe, _Value], 
         name = _name(probe.require("name"))
         md_value = probe.require("md")
         md = _non_negative(md_value, Dimension.LENGTH)
-        if md > string_length:
-            shown = format_quantity(string_length, Dimension.LENGTH)
-            raise md_value.error(f"{md_value.shown} is below the bottom of the string ({shown} long)")
+        if md > td * (1.0 + 1e-12):
+            shown = format_quantity(td, Dimension.LENGTH)
+            raise md_value.error(f"{md_value.shown} is below TD (well.depth {shown})")
         probes.append((Probe(name=name, md=md), probe.require("name")))
     return tuple(probes)
 
@@ -1413,7 +1415,7 @@ def _parse(text: str, source: _Source, *, default_name: str, path: Path | None, 
         )
         raise string_value.error(message, at_key=True)
     probes_value = top.get("probes")
-    probes = () if probes_value is None else _probes(probes_value, string_length)
+    probes = () if probes_value is None else _probes(probes_value, well.depth)
     _check_names(sections, probes)
     bottom_value, surface_value = top.get("bottom"), top.get("surface")
     friction_value, damping_value, initial_value = top.get("friction"), top.get("damping"), top.get("initial")

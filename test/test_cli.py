@@ -39,10 +39,12 @@ PROBE_COLUMNS = (
     ("rpm", "rpm", "rpm"),
     ("normal_force", "N", "lbf"),
     ("stuck", None, None),
+    ("md", "m", "ft"),
 )
 #: scenario.md global columns after the probes, then the three extra columns athena_ros/output.py documents.
 GLOBAL_COLUMNS = (
     ("hookload", "N", "lbf"),
+    ("length_in_hole", "m", "ft"),
     ("surface_torque", "Nm", "ftlbf"),
     ("jar.state", None, None),
     ("jar.force", "N", "lbf"),
@@ -55,7 +57,7 @@ GLOBAL_COLUMNS = (
     ("max_tension_md", "m", "ft"),
     ("converged", None, None),
 )
-CONTRACT_GLOBALS = 9  # hookload … iterations are scenario.md's; the rest follow them
+CONTRACT_GLOBALS = 10  # hookload … iterations are scenario.md's; the rest follow them
 SUMMARY_KEYS = (
     "scenario",
     "steps",
@@ -108,7 +110,7 @@ def split_header(header: list[str], system: str) -> tuple[list[str], list[str], 
     """(probe names, contract global columns, extra columns) of a timeseries.csv header.
 
     The probe block runs from column 1 to the first global column (``hookload_*``) in
-    blocks of 7 (``PROBE.QUANTITY_UNIT``)."""
+    blocks of 8 (``PROBE.QUANTITY_UNIT``)."""
     first_global = header.index(column("hookload", GLOBAL_COLUMNS[0][1 if system == "si" else 2]))
     probe_block = header[1:first_global]
     assert len(probe_block) % len(PROBE_COLUMNS) == 0, probe_block
@@ -232,8 +234,8 @@ def test_simulate_example_writes_the_contract_outputs(example: Path, runs: Runs)
     """``athena simulate EXAMPLE --out DIR --no-plots`` (scenario.md "Running it"): exit 0, and
 
     * timeseries.csv: columns ``time_s``, then per probe ``PROBE.tension_N, .torque_Nm,
-      .displacement_m, .velocity_mps, .rpm_rpm, .normal_force_N, .stuck``, then ``hookload_N,
-      surface_torque_Nm, jar.state, jar.force_N, jar.position_m, max_torque_Nm, max_torque_md_m,
+      .displacement_m, .velocity_mps, .rpm_rpm, .normal_force_N, .stuck, .md_m``, then ``hookload_N,
+      length_in_hole_m, surface_torque_Nm, jar.state, jar.force_N, jar.position_m, max_torque_Nm, max_torque_md_m,
       stuck_nodes, iterations`` (then output.py's documented extras); probes: surface, bottom,
       the named sections, the probes, the cablehead; one row per output sample from t = 0
       (displacements 0 there), times strictly increasing at the output interval (within a step),

@@ -601,9 +601,9 @@ def test_static_friction_below_dynamic() -> None:
         ),
         (
             'md: "4500 ft"',
-            'md: "9100 ft"',
-            "9100",
-            'probes[0].md: "9100 ft" is below the bottom of the string (9030 ft (2752.34 m) long)',
+            'md: "10100 ft"',
+            "10100",
+            'probes[0].md: "10100 ft" is below TD (well.depth 10000 ft (3048 m))',
         ),
         ('["30 s", "-300 ft/min"]', '["0 s", "-300 ft/min"]', "velocity", "must be after the previous time"),
         (

@@ -32,6 +32,7 @@ __all__ = [
     "BAG_MESSAGES",
     "JAR_STATES",
     "MessageMaker",
+    "StringMdWatch",
     "default_downhole_node",
     "jar_state_text",
     "sample_messages",
@@ -88,7 +89,24 @@ def sample_messages(sample: Sample, make: MessageMaker = BAG_MESSAGES) -> list[t
         (topics.JAR_FORCE, make.float64(sample.jar_force)),
         (topics.STRING_TENSION, make.float64_array(sample.tension)),
         (topics.STRING_TORQUE, make.float64_array(sample.torque)),
+        (topics.DOWNHOLE_MD, make.float64(sample.tool_md)),
     ]
+
+
+class StringMdWatch:
+    """When ``string/md`` is due again: at the first sample, and whenever the engine's topology version
+    changes (nodes entered or left at the surface: the profiles' node count changed).  Live node,
+    replay and the bag export of a simulation share it, so they republish at the same samples."""
+
+    def __init__(self) -> None:
+        self.version: int | None = None
+
+    def due(self, sample: Sample) -> np.ndarray | None:
+        """The node MDs to publish with ``sample``, or None when the last ones still stand."""
+        if sample.node_md is None or sample.topology_version == self.version:
+            return None
+        self.version = sample.topology_version
+        return np.asarray(sample.node_md, dtype=float)
 
 
 def write_sample(writer: bags.BagWriter, sample: Sample) -> None:
@@ -120,6 +138,14 @@ class SimulationRecord(Protocol):
     def downhole_tension(self) -> np.ndarray: ...
     @property
     def downhole_torque(self) -> np.ndarray: ...
+    @property
+    def depth(self) -> Mapping[str, np.ndarray]: ...
+    @property
+    def node_md_profile(self) -> np.ndarray: ...
+    @property
+    def node_count(self) -> np.ndarray: ...
+    @property
+    def topology_version(self) -> np.ndarray: ...
 
 
 def simulation_samples(result: SimulationRecord) -> list[Sample]:
@@ -129,6 +155,14 @@ def simulation_samples(result: SimulationRecord) -> list[Sample]:
     stamps = np.rint(times * NS).astype(np.int64).tolist()
     jar_states = ch.get("jar.state")
     jar_force = ch.get("jar.force")
+    tool_md = result.depth.get("tool_md")
+    in_hole = result.depth.get("length_in_hole")
+    counts = np.asarray(result.node_count)
+    versions = np.asarray(result.topology_version)
+
+    def nodes(k: int) -> int:
+        return int(counts[k]) if counts.size else int(np.asarray(result.tension_profile).shape[1])
+
     return [
         Sample(
             stamp_ns=int(stamp),
@@ -139,10 +173,15 @@ def simulation_samples(result: SimulationRecord) -> list[Sample]:
             surface_torque=float(ch["surface_torque"][k]),
             jar_state=jar_state_text(jar_states[k]) if jar_states is not None else "none",
             jar_force=float(jar_force[k]) if jar_force is not None else 0.0,
-            tension=np.asarray(result.tension_profile[k], dtype=float),
-            torque=np.asarray(result.torque_profile[k], dtype=float),
+            tension=np.asarray(result.tension_profile[k, : nodes(k)], dtype=float),
+            torque=np.asarray(result.torque_profile[k, : nodes(k)], dtype=float),
             iterations=int(ch["iterations"][k]) if "iterations" in ch else 0,
             converged=bool(ch["converged"][k]) if "converged" in ch else True,
+            tool_md=float(tool_md[k]) if tool_md is not None else math.nan,
+            length_in_hole=float(in_hole[k]) if in_hole is not None else math.nan,
+            node_md=(np.asarray(result.node_md_profile[k, : nodes(k)], dtype=float)
+                     if np.asarray(result.node_md_profile).size else None),
+            topology_version=int(versions[k]) if versions.size else 0,
         )
         for k, stamp in enumerate(stamps)
     ]
@@ -156,7 +195,8 @@ def write_simulation_bag(result: SimulationRecord, path: str | os.PathLike[str])
     output (:func:`sample_messages` of :func:`simulation_samples`: the downhole values are the
     simulation's, at the node points of :func:`default_downhole_node`, as the live twin publishes
     them), the commanded surface motion on ``surface/winch/velocity`` (and
-    ``surface/top_drive/speed`` where the run rotates), and ``string/md`` once at t = 0.
+    ``surface/top_drive/speed`` where the run rotates), and ``string/md`` at t = 0 and again whenever
+    nodes entered or left at the surface (:class:`StringMdWatch`).
     """
     node_md = np.asarray(result.node_md, dtype=float)
     samples = simulation_samples(result)
@@ -172,9 +212,14 @@ def write_simulation_bag(result: SimulationRecord, path: str | os.PathLike[str])
         inputs = [topics.WINCH_VELOCITY] + ([topics.TOP_DRIVE_SPEED] if rotating else [])
         bag.add_topics(inputs)
         bag.add_topics(topics.SAMPLE_OUTPUTS + (topics.STRING_MD,))
-        bag.write(topics.STRING_MD.bag_name, samples[0].stamp_ns if samples else 0, bags.float64_array(node_md))
+        watch = StringMdWatch()
+        if not samples or samples[0].node_md is None:
+            bag.write(topics.STRING_MD.bag_name, samples[0].stamp_ns if samples else 0, bags.float64_array(node_md))
         for k, sample in enumerate(samples):
             stamp = sample.stamp_ns
+            md = watch.due(sample)
+            if md is not None:
+                bag.write(topics.STRING_MD.bag_name, stamp, bags.float64_array(md))
             bag.write(topics.WINCH_VELOCITY.bag_name, stamp, bags.float64(velocity[k]))
             if rotating and rotary_arr is not None and math.isfinite(rotary_arr[k]):
                 bag.write(topics.TOP_DRIVE_SPEED.bag_name, stamp, bags.float64(rotary_arr[k]))

@@ -110,7 +110,10 @@ JAR_STATUS = _output("jar/status", STRING, "", "none, latched, firing, open, clo
 JAR_FORCE = _output("jar/force", FLOAT64, "N", "axial force through the jar")
 STRING_TENSION = _output("string/tension", FLOAT64_ARRAY, "N", "effective tension per node, top to bottom")
 STRING_TORQUE = _output("string/torque", FLOAT64_ARRAY, "N*m", "torque per node, top to bottom")
-STRING_MD = _output("string/md", FLOAT64_ARRAY, "m", "measured depth of each node at rest", QosKind.LATCHED)
+STRING_MD = _output("string/md", FLOAT64_ARRAY, "m",
+                    "current measured depth of each node, top to bottom; republished when nodes enter or leave "
+                    "at the surface (payout / pull-in)", QosKind.LATCHED)
+DOWNHOLE_MD = _output("downhole/md", FLOAT64, "m", "current measured depth of the tool (bottom of the string)")
 ALARMS = _output("alarms", STRING, "", "human-readable alarm lines")
 #: Measured − predicted at the measurement's time (athena_ros.twin.residuals).
 HOOKLOAD_RESIDUAL = _output("surface/hookload/residual", FLOAT64, "N", "measured - predicted hook load")
@@ -148,6 +151,7 @@ SAMPLE_OUTPUTS: tuple[TopicSpec, ...] = (
     JAR_FORCE,
     STRING_TENSION,
     STRING_TORQUE,
+    DOWNHOLE_MD,
 )
 #: Outputs of the measured-vs-predicted comparison and the live calibration (event-driven).
 RESIDUAL_OUTPUTS: tuple[TopicSpec, ...] = (HOOKLOAD_RESIDUAL, TORQUE_RESIDUAL)
