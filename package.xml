@@ -40,6 +40,7 @@
   <exec_depend>python3-pint-pip</exec_depend>      <!-- custom -->
   <exec_depend>python3-zstandard</exec_depend>     <!-- custom -->
   <exec_depend>python3-foxglove-sdk-pip</exec_depend>  <!-- custom; the live view (foxglove_port) -->
+  <exec_depend>python3-distributed-pip</exec_depend>   <!-- custom; athena sweep: Dask ensembles (setup.py's [dask] extra) -->
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>

@@ -5,7 +5,8 @@ Three ways in (docs/install.md):
 * ``pip install .`` (or the wheel): ``athena`` with its Python dependencies;
   ``pip install ".[ros]"`` adds the ROS 2 Jazzy wheels from PyPI so
   ``athena_twin``, ``athena play`` and ``athena demo`` run without a ROS
-  install.  The ROS wheels are an extra, not plain requirements, because on a
+  install; ``pip install ".[dask]"`` adds Dask for ``athena sweep`` (ensembles
+  on a local or remote Dask cluster, docs/ensembles.md).  The ROS wheels are an extra, not plain requirements, because on a
   rig with ROS installed rclpy and the messages come from that install (apt
   or a colcon workspace), where pip knows nothing about them.
 * ``rosdep install`` + ``colcon build``: package.xml lists the same
@@ -71,6 +72,13 @@ EXTRAS_REQUIRE = {
         "setuptools>=80",
         "packaging>=26",
         "websockets>=17",  # the Foxglove protocol client of test_ros_foxglove
+    ],
+    # athena sweep and athena calibrate --scheduler: ensembles as Dask tasks (docs/ensembles.md).
+    # Dask is calendar-versioned (YYYY.M.P), with no major line to stop at; distributed requires
+    # the dask of its own release, so the two move together.
+    "dask": [
+        "dask>=2026.11",
+        "distributed>=2026.11",
     ],
     "lint": [
         "ruff>=0.17",

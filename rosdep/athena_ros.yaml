@@ -53,6 +53,18 @@ python3-foxglove-sdk-pip:
   fedora:
     pip:
       packages: [foxglove-sdk]
+python3-distributed-pip:
+  # athena sweep / calibrate --scheduler: Dask's distributed scheduler (it pulls dask itself);
+  # pip, not Debian's python3-distributed, which lags the dask release distributed needs.
+  debian:
+    pip:
+      packages: [distributed]
+  ubuntu:
+    pip:
+      packages: [distributed]
+  fedora:
+    pip:
+      packages: [distributed]
 python3-websockets:
   # test only: the Foxglove protocol client of test/test_ros_foxglove.py
   debian: [python3-websockets]

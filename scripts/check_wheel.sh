@@ -5,7 +5,7 @@
 #   1. build a wheel from a clean copy of the working tree (tracked and untracked files that git
 #      does not ignore; no build/ or egg-info left over from an earlier build), failing on any
 #      warning of the build backend;
-#   2. make a fresh venv and install the wheel, with its [ros] and [test] extras, at the versions
+#   2. make a fresh venv and install the wheel, with its [ros], [test] and [dask] extras, at the versions
 #      requirements.txt pins (used as constraints; pip's cache makes this ~30 s), then `pip check`;
 #   3. from a folder outside the repository: `athena simulate` on the scenario the wheel installed
 #      under share/athena_ros (outputs checked), `athena_twin --help`, and the ament index lookup
@@ -56,7 +56,7 @@ vpy=$venv/bin/python
 "$vpy" -m pip install -q "pip==26.3" "setuptools==80.9.0" "wheel==0.45.1" >"$log" 2>&1 \
   || fail "install: bootstrap pins"
 # requirements.txt as constraints: the wheel's own dependencies, at the pinned versions (not the dev tools).
-"$vpy" -m pip install -q -c requirements.txt "${wheel}[ros,test]" >"$log" 2>&1 \
+"$vpy" -m pip install -q -c requirements.txt "${wheel}[ros,test,dask]" >"$log" 2>&1 \
   || fail "install: the wheel with the pinned versions (are setup.py's ranges compatible with requirements.txt?)"
 "$vpy" -m pip check >"$log" 2>&1 || fail "install: pip check found inconsistent dependencies"
 

@@ -74,6 +74,7 @@ DEPENDENCIES: dict[str, Dependency] = {
     "sensor_msgs": Dependency("sensor_msgs", "ros-jazzy-sensor-msgs", "ros"),
     "builtin_interfaces": Dependency("builtin_interfaces", "ros-jazzy-builtin-interfaces", "ros"),
     "foxglove": Dependency("python3-foxglove-sdk-pip", "foxglove-sdk", "ros"),
+    "distributed": Dependency("python3-distributed-pip", "distributed", "dask"),  # athena sweep (cluster.py)
     "launch": Dependency("launch", None),
     "launch_ros": Dependency("launch_ros", None),
     # imported by the tests only
@@ -93,6 +94,7 @@ NOT_IMPORTED: dict[str, str] = {
 NOT_IMPORTED_PYPI: dict[str, str] = {
     "ros-jazzy-rmw-fastrtps-cpp": "the DDS middleware rclpy loads (Fast DDS, the Jazzy default)",
     "pytest-timeout": "the pytest plugin behind setup.cfg's `timeout = 300`",
+    "dask": "the task engine under distributed (athena imports distributed's Client); pinned with it",
 }
 
 #: Keys of package.xml found in the rosdistro database (rosdep/python.yaml, 2025) or naming a
@@ -232,7 +234,7 @@ def test_rosdep_keys_outside_the_rosdistro_database_are_defined_here() -> None:
 def test_setup_py_requires_what_the_code_imports(setup_kwargs: dict[str, Any]) -> None:
     shipped = _shipped_imports()
     tests_only = [name for name in _imports(REPO / "test") if name not in shipped]
-    for extra in (None, "ros", "test"):
+    for extra in (None, "ros", "test", "dask"):
         names = shipped if extra != "test" else tests_only
         want = {
             canonicalize_name(d.pypi)
