@@ -102,7 +102,6 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("steady", help="steady-state torque and drag and the broomstick chart (athena steady -h)")
     sub.add_parser("bench", help="per-step cost and real-time factor of the engine (athena bench -h)")
     sub.add_parser("sweep", help="an ensemble of a scenario with numbers varied, as Dask tasks (athena sweep -h)")
-    sub.add_parser("forecast", help="run a scenario to T, then project H s ahead under an assumed motion (athena forecast -h)")
 
     from athena_ros.ros.cli import add_subcommands  # registers twin, play, replay, demo (lazy rclpy imports)
 
@@ -111,8 +110,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 #: Verbs with their own argument parser: everything after the verb goes to it unchanged.
-_PASS_THROUGH = {"steady": "athena_ros.steady_output", "bench": "athena_ros.bench", "sweep": "athena_ros.sweep",
-                 "forecast": "athena_ros.forecast"}
+_PASS_THROUGH = {"steady": "athena_ros.steady_output", "bench": "athena_ros.bench", "sweep": "athena_ros.sweep"}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
