@@ -101,6 +101,7 @@ def build_parser() -> argparse.ArgumentParser:
     # Listed for --help; main() hands their arguments to their own parsers.
     sub.add_parser("steady", help="steady-state torque and drag and the broomstick chart (athena steady -h)")
     sub.add_parser("bench", help="per-step cost and real-time factor of the engine (athena bench -h)")
+    sub.add_parser("calibrate", help="fit friction/damping to a bag's measured hook load and torque (athena calibrate -h)")
     sub.add_parser("sweep", help="an ensemble of a scenario with numbers varied, as Dask tasks (athena sweep -h)")
 
     from athena_ros.ros.cli import add_subcommands  # registers twin, play, replay, demo (lazy rclpy imports)
@@ -110,7 +111,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 #: Verbs with their own argument parser: everything after the verb goes to it unchanged.
-_PASS_THROUGH = {"steady": "athena_ros.steady_output", "bench": "athena_ros.bench", "sweep": "athena_ros.sweep"}
+_PASS_THROUGH = {"calibrate": "athena_ros.calibrate", "steady": "athena_ros.steady_output", "bench": "athena_ros.bench", "sweep": "athena_ros.sweep"}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

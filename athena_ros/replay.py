@@ -83,7 +83,8 @@ from athena_ros.plottext import literal_text, plot_text
 from athena_ros.run import NS, Sample
 from athena_ros.twin import joint_states, topics
 from athena_ros.twin.core import AlarmEvent, InputKind, TwinCore, TwinSettings
-from athena_ros.twin.messages import write_sample
+from athena_ros.twin.messages import StringMdWatch, write_sample
+from athena_ros.twin.residuals import Residual
 from athena_ros.units import DISPLAY_UNITS, OUTPUT_UNITS, Quantity, UnitSystem
 
 _KIND_BY_TOPIC = {kind.topic: kind for kind in InputKind}
@@ -328,6 +329,8 @@ class ReplayResult:
     #: The twin core's residual statistics (measured − predicted at the measurement's time, SI):
     #: :meth:`athena_ros.twin.residuals.ResidualTracker.summary`, as the live node's ``/diagnostics``.
     residuals: dict[str, Any] = field(default_factory=dict)
+    #: Every residual, with ``keep_samples`` (:class:`~athena_ros.twin.residuals.Residual`, stamp order per signal).
+    residual_series: list[Residual] = field(default_factory=list)
 
     @property
     def time(self) -> np.ndarray:
@@ -396,11 +399,11 @@ class ReplayFiles:
         self._handles.clear()
 
 
-def _first_motion_input(path: Path) -> tuple[bool, set[str], int]:
+def _first_motion_input(path: Path, messages: Sequence[bags.BagMessage] | None = None) -> tuple[bool, set[str], int]:
     """Whether the bag has a motion input (read up to the first one), else the topics seen and how many messages."""
     seen: set[str] = set()
     count = 0
-    for m in bags.iter_bag(path, decode=False):
+    for m in bags.iter_bag(path, decode=False) if messages is None else messages:
         kind = _route(m)
         if (kind is not None and kind.drives_model) or _is_joint_state(m):
             return True, seen, count + 1
@@ -434,6 +437,7 @@ def replay_bag(
     units: UnitSystem = UnitSystem.SI,
     scenario_record: bags.ScenarioRecord | None = None,
     plot_buckets: int = PLOT_BUCKETS,
+    messages: Sequence[bags.BagMessage] | None = None,
 ) -> ReplayResult:
     """Run the twin core over a bag's inputs in bag time (see the module docstring).
 
@@ -442,13 +446,15 @@ def replay_bag(
     (after the run: the damage is found where the stream reaches it).
     ``max_gap`` (s of bag time) bounds how much of an empty stretch is stepped.
     ``files`` streams the CSVs; ``keep_samples`` keeps every sample in the result;
-    ``scenario_record`` goes into the output bag.
+    ``scenario_record`` goes into the output bag.  ``messages``: the bag's messages read already (in
+    log-time order; decoded ones are not decoded again), replayed instead of reading ``bag_path``
+    (``athena calibrate`` replays one bag many times).
     """
     if not (math.isfinite(max_gap) and max_gap >= 0.0):
         msg = f"max_gap must be a finite number of seconds, at least 0 (got {max_gap!r})"
         raise InputError(msg)
     path = Path(bag_path)
-    has_motion, seen, count = _first_motion_input(path)
+    has_motion, seen, count = _first_motion_input(path, messages)
     if count == 0:
         msg = f"bag {path} has no readable messages"
         raise BagError(msg)
@@ -458,7 +464,7 @@ def replay_bag(
         raise BagError(msg)
     run = _Run(scenario, settings, path, max_gap=max_gap, keep_samples=keep_samples, files=files,
                units=units, plot_buckets=plot_buckets)
-    stream = bags.iter_bag(path, decode=False)
+    stream: Any = bags.iter_bag(path, decode=False) if messages is None else _Listed(messages)
     writer = None
     wall = time.perf_counter()
     try:
@@ -490,6 +496,16 @@ def replay_bag(
     return run.result(wall, stream.problem, stream.max_held)
 
 
+class _Listed:
+    """Messages read already, iterated as a :class:`~athena_ros.bag.BagStream` (no problem, nothing held)."""
+
+    def __init__(self, messages: Sequence[bags.BagMessage]) -> None:
+        self.messages, self.problem, self.max_held = messages, None, 0
+
+    def __iter__(self) -> Iterator[bags.BagMessage]:
+        return iter(self.messages)
+
+
 class _Run:
     """The state of one replay: the core, its drains into the sinks, the comparisons and the plot envelopes."""
 
@@ -502,6 +518,7 @@ class _Run:
         self.t0 = 0
         self.end_ns = 0
         self.samples: list[Sample] = []
+        self.residual_list: list[Residual] = []
         self.sample_count = 0
         self.alarms: list[AlarmEvent] = []
         self.gaps: list[Gap] = []
@@ -521,6 +538,8 @@ class _Run:
     def start(self, t0: int) -> None:
         self.t0 = t0
         self.core = TwinCore(self.scenario, self.settings)
+        #: string/md again in the output bag when nodes enter or leave (the live node's rule)
+        self.md_watch = StringMdWatch(initial=self.core.topology_version)
         self.core.start(t0)
 
     def input(self, kind: InputKind, m: bags.BagMessage, value: float | None = None,
@@ -596,9 +615,14 @@ class _Run:
             for kind, field_name, *_ in _COMPARED:
                 self.comparisons[kind.value].sample(t, getattr(s, field_name))
             if self.writer is not None:
+                md = self.md_watch.due(s)
+                if md is not None:
+                    self.writer.write(topics.STRING_MD.bag_name, s.stamp_ns, bags.float64_array(md))
                 write_sample(self.writer, s)
         self.alarms.extend(events)
         residuals = core.pop_residuals()
+        if self.keep:
+            self.residual_list.extend(residuals)
         if self.writer is not None:
             for r in residuals:
                 self.writer.write(r.topic if r.topic.startswith("/") else "/" + r.topic, r.stamp_ns,
@@ -635,6 +659,7 @@ class _Run:
             units=self.units,
             max_messages_held=held,
             residuals=core.residuals.summary(),
+            residual_series=self.residual_list,
         )
 
 

@@ -109,7 +109,7 @@ from numpy.typing import NDArray
 
 from athena_ros.errors import ConvergenceError
 from athena_ros.model import kernel
-from athena_ros.model.config import BottomCondition, InitialState, Scenario, SectionKind
+from athena_ros.model.config import BottomCondition, FrictionSpec, InitialState, Scenario, SectionKind
 from athena_ros.model.contact import ContactModel, build_contact_model
 from athena_ros.model.elements import (
     AcceleratorModel,
@@ -377,6 +377,27 @@ class Engine:
     @property
     def node_md(self) -> FloatArray:
         return self.mesh.node_md
+
+    def set_friction(self, friction: FrictionSpec) -> None:
+        """Friction factors from the next step on (live calibration, twin/calibration.py): each node's μ_d
+        and μ_s as set-up computes them (:func:`~athena_ros.model.friction.node_factors`); the state (stuck
+        nodes, slide directions, the string's position) is kept.  The engine must have been built with
+        friction (a friction-free engine skips the contact work): ValueError otherwise, or if ``friction``
+        switches stick-slip on or off.
+        """
+        mu_dynamic, mu_static = node_factors(self.mesh, friction)
+        stick_slip = friction.static is not None or any(i.static is not None for i in friction.intervals)
+        if not self.friction_on or not bool(np.any(mu_dynamic > 0.0)) or stick_slip != self.stick_slip:
+            msg = "set_friction: the engine's friction can be changed, not switched on or off (nor its stick-slip)"
+            raise ValueError(msg)
+        self.mu_dynamic = mu_dynamic
+        self.mu_static = float(mu_static.max()) if mu_static.size else 0.0
+        self.static_ratio = mu_static / self.mu_static if self.mu_static > 0.0 else np.ones_like(mu_static)
+        self.sticking_velocity = friction.sticking_velocity
+        self._nodes[kernel.R_MU_D] = self.mu_dynamic
+        self._nodes[kernel.R_SRATIO] = self.static_ratio
+        self._scalars[kernel.P_MU_S] = self.mu_static
+        self._scalars[kernel.P_VSTICK] = self.sticking_velocity
 
     def pop_events(self) -> list[Event]:
         """The events (:class:`Event`) recorded since the last call, oldest first, and forget them.

@@ -1,0 +1,152 @@
+"""``athena calibrate`` (athena_ros/calibrate.py): friction fitted to a bag with a known answer.
+
+The bag (athena_ros.synthetic, made once per session): the trip of
+config/bags/calibration_trip.yaml in its S-shaped well with μ_d = 0.27,
+μ_s = 0.32, its "measured" hook load and torque the twin's own prediction with
+the committed bags' measurement errors (scripts/make_test_bags.py): hook load
+gain 1.02, offset 200 N, noise σ 50 N (as cable_pickup), torque offset 30 N·m,
+noise σ 10 N·m (as topdrive_bit_stick).  The model is compared with itself at
+known friction, so the answer does not depend on how the mesh follows the trip.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from athena_ros.calibrate import calibrate, main, read_problem
+from athena_ros.scenario import load_scenario
+from athena_ros.synthetic import MeasurementModel, synthesize_bag
+
+ROOT = Path(__file__).resolve().parents[1]
+TRIP = ROOT / "config" / "bags" / "calibration_trip.yaml"
+MU_D, MU_S = 0.27, 0.32
+#: The committed bags' measurement errors (module docstring).
+MEASUREMENT = MeasurementModel(gain_hookload=1.02, offset_hookload=200.0, noise_hookload=50.0,
+                               offset_torque=30.0, noise_torque=10.0, seed=11)
+
+
+@pytest.fixture(scope="session")
+def trip_bag(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    scenario = load_scenario(TRIP)
+    assert scenario.friction is not None
+    assert scenario.friction.dynamic == MU_D and scenario.friction.static == pytest.approx(MU_S, abs=1e-12)
+    return synthesize_bag(scenario, tmp_path_factory.mktemp("calibration") / "trip", measurement=MEASUREMENT)
+
+
+def _start_scenario(tmp_path: Path, dynamic: float = 0.15) -> Path:
+    """The trip scenario with μ_d = ``dynamic`` (μ_s follows by its static_factor)."""
+    text = TRIP.read_text(encoding="utf-8").replace(f"dynamic: {MU_D}", f"dynamic: {dynamic}")
+    path = tmp_path / "start.yaml"
+    path.write_text(text, encoding="utf-8")
+    return path
+
+
+def test_calibrate_recovers_dynamic_friction(trip_bag: Path, tmp_path: Path) -> None:
+    """From μ_d = 0.15 the fit finds 0.27 within 2 %, its 1-σ covers the truth, and the outputs are complete."""
+    start = _start_scenario(tmp_path)
+    out = tmp_path / "cal"
+    assert main([str(trip_bag), "--scenario", str(start), "--fit", "friction.dynamic", "--sensor", "linear",
+                 "--out", str(out)]) == 0
+    report = json.loads((out / "calibration.json").read_text(encoding="utf-8"))
+    fitted = report["fitted"]["friction.dynamic"]
+    assert fitted["initial"] == 0.15
+    assert abs(fitted["value"] - MU_D) < 0.02 * MU_D
+    assert 0 < fitted["sigma"] < 0.01 * MU_D
+    assert abs(fitted["value"] - MU_D) <= fitted["sigma"], (fitted, "1-sigma does not cover the truth")
+    # the residual is the measurement noise once the friction is right (σ 50 N, 10 N·m), far from it before
+    signals = report["signals"]
+    assert signals["hookload_N"]["rms_after"] == pytest.approx(50.0, rel=0.1)
+    assert signals["torque_Nm"]["rms_after"] == pytest.approx(10.0, rel=0.1)
+    assert signals["hookload_N"]["rms_before"] > 100 * signals["hookload_N"]["rms_after"]
+    assert report["rms_after"] < 0.01 * report["rms_before"]
+    # the sensor terms: the hook load's gain error and both offsets are found as well
+    assert signals["hookload_N"]["sensor_gain_after"] == pytest.approx(1.02, abs=2e-4)
+    assert signals["torque_Nm"]["sensor_offset_after"] == pytest.approx(30.0, abs=2.0)
+    # calibrated.yaml: the scenario with the fitted value, loads back, comments and units kept
+    calibrated_text = (out / "calibrated.yaml").read_text(encoding="utf-8")
+    assert "# A short trip in an S-shaped well" in calibrated_text and '"9000 ft"' in calibrated_text
+    calibrated = load_scenario(out / "calibrated.yaml")
+    assert calibrated.friction is not None
+    assert calibrated.friction.dynamic == pytest.approx(fitted["value"], rel=1e-7)
+    assert calibrated.friction.static == pytest.approx(fitted["value"] * 32 / 27, rel=1e-7)  # static_factor kept
+    assert (out / "calibration.png").stat().st_size > 10_000
+
+
+def test_jacobian_columns_go_through_the_mapper(trip_bag: Path) -> None:
+    """``calibrate(..., mapper=...)``: the Jacobian's columns are computed by the given map-like callable
+    (athena calibrate --scheduler hands them to a cluster), with the serial map's result; two parameters
+    over a window (the first rotation, 15-30 s)."""
+    scenario = load_scenario(TRIP)
+    names = ("friction.dynamic", "damping.viscous")
+    problem = read_problem(trip_bag, scenario, names, mode="static_factor", window=(15.0, 30.0), sensor="linear")
+    assert problem.readings.values["torque"].size == 301
+    calls: list[int] = []
+
+    def recording_map(function, points):  # type: ignore[no-untyped-def]
+        points = list(points)
+        calls.append(len(points))
+        return [function(p) for p in points]
+
+    fit = calibrate(problem, mapper=recording_map, max_evaluations=12)
+    assert calls and all(n == len(names) for n in calls)
+    # started at the truth: stays there (damping 0 at its lower bound), σ finite
+    assert fit.value[0] == pytest.approx(MU_D, abs=max(3 * fit.sigma[0], 1e-4))
+    assert 0.0 <= fit.value[1] < 1.0
+    assert np.all(np.isfinite(fit.sigma))
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["--fit", "friction.dynamc"], "did you mean 'friction.dynamic'"),
+        (["--fit", "friction.static,friction.static_factor"], "not both"),
+        (["--fit", "friction.dynamic", "--window", "5:2"], "--window"),
+        (["--fit", "friction.dynamic", "--window", "abc"], "--window"),
+        (["--fit", "friction.dynamic", "--window", "70:80"], "no surface/hookload or surface/torque readings"),
+        (["--fit", "friction.dynamic", "--noise-torque", "-1"], "torque noise"),
+        (["--fit", "friction.dynamic", "--max-evaluations", "1"], "--max-evaluations"),
+    ],
+)
+def test_cli_bad_input(trip_bag: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str], args: list[str],
+                       needle: str) -> None:
+    """Bad input: one line naming it, exit 2, no output folder."""
+    out = tmp_path / "out"
+    try:
+        code = main([str(trip_bag), "--scenario", str(TRIP), "--out", str(out), *args])
+    except SystemExit as stop:  # argparse's own checks (cliutil.OneLineParser: one line, exit 2)
+        code = stop.code
+    err = capsys.readouterr().err
+    assert code == 2
+    assert needle in err and err.count("\n") == 1 and "Traceback" not in err
+    assert not out.exists()
+
+
+def test_cli_bad_files(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A missing bag, a file that is no bag, a scenario without friction: one line each, exit 2."""
+    frictionless = tmp_path / "frictionless.yaml"
+    text = TRIP.read_text(encoding="utf-8")
+    frictionless.write_text(text[: text.index("friction:")] + text[text.index("initial:"):], encoding="utf-8")
+    cases = [
+        ([str(tmp_path / "none"), "--scenario", str(TRIP)], "no such file or directory"),
+        ([str(TRIP), "--scenario", str(TRIP)], "not an MCAP file"),
+        ([str(tmp_path), "--scenario", str(frictionless)], "no friction block"),
+    ]
+    for args, needle in cases:
+        code = main([*args, "--fit", "friction.dynamic", "--out", str(tmp_path / "out")])
+        err = capsys.readouterr().err
+        assert code == 2, err
+        assert needle in err and err.count("\n") == 1, err
+
+
+def test_athena_lists_calibrate(capsys: pytest.CaptureFixture[str]) -> None:
+    """``athena calibrate`` is a verb of the athena command (cli.py) and passes its arguments through."""
+    from athena_ros.cli import main as athena
+
+    with pytest.raises(SystemExit) as stop:
+        athena(["calibrate", "-h"])
+    assert stop.value.code == 0
+    assert "--fit" in capsys.readouterr().out
