@@ -12,8 +12,11 @@ Decisions (docs/ensembles.md):
   member per process, because a run holds its engine's state in numba code
   that never gives the interpreter's lock to a second thread of the same
   member anyway, and processes keep one member's crash away from the rest.
-  No dashboard is started (no fixed port to collide with another run); the
-  cluster's own log lines are kept to errors.
+  The scheduler's HTTP server (health routes; the dashboard where bokeh is
+  installed) listens on a free port, never a fixed 8787 that a second sweep
+  would collide on.  The cluster's own log lines are kept to critical ones
+  (closing it mid-task, on Ctrl-C, makes workers log heartbeat errors that say
+  nothing); what a member did wrong comes back as its status, not a log line.
 * **Any Dask deployment by address.** ``--scheduler tcp://HOST:8786``
   connects a :class:`distributed.Client` to a running scheduler (``dask
   scheduler`` / ``dask worker ADDRESS``, dask-jobqueue, Kubernetes, ...).
@@ -58,15 +61,17 @@ def default_workers() -> int:
 def _quiet_logs() -> None:
     """distributed logs every connection and shutdown at INFO on stderr; a CLI shows only errors."""
     for name in ("distributed", "tornado", "asyncio"):
-        logging.getLogger(name).setLevel(logging.ERROR)
+        logging.getLogger(name).setLevel(logging.CRITICAL)
 
 
 @contextlib.contextmanager
-def dask_client(*, workers: int | None = None, scheduler: str | None = None) -> Iterator[Client]:
+def dask_client(*, workers: int | None = None, scheduler: str | None = None,
+                timeout_s: float = CONNECT_TIMEOUT_S) -> Iterator[Client]:
     """A connected :class:`distributed.Client`, closed (with its local cluster) at the end.
 
-    ``scheduler``: the address of a running scheduler (``tcp://127.0.0.1:8786``);
-    otherwise a local cluster of ``workers`` processes (:func:`default_workers` if None).
+    ``scheduler``: the address of a running scheduler (``tcp://127.0.0.1:8786``), waited for at
+    most ``timeout_s``; otherwise a local cluster of ``workers`` processes (:func:`default_workers`
+    if None).
     """
     try:
         from distributed import Client, LocalCluster
@@ -77,7 +82,7 @@ def dask_client(*, workers: int | None = None, scheduler: str | None = None) -> 
     _quiet_logs()
     if scheduler is not None:
         try:
-            client = Client(scheduler, timeout=CONNECT_TIMEOUT_S, set_as_default=False)
+            client = Client(scheduler, timeout=timeout_s, set_as_default=False)
         except (OSError, TimeoutError, ValueError, TypeError) as error:
             reason = " ".join(str(error).split()) or type(error).__name__
             msg = f"--scheduler {scheduler}: cannot connect to a Dask scheduler there ({reason})"
@@ -92,8 +97,8 @@ def dask_client(*, workers: int | None = None, scheduler: str | None = None) -> 
         n_workers=count,
         threads_per_worker=1,
         processes=True,
-        dashboard_address=None,
-        silence_logs=logging.ERROR,
+        dashboard_address=":0",  # the scheduler's HTTP routes on a free port: never a fixed 8787 to collide on
+        silence_logs=logging.CRITICAL,  # a worker that loses its closing scheduler logs an ERROR: not news
     )
     try:
         client = Client(cluster, set_as_default=False)
@@ -124,13 +129,14 @@ def client_mapper(client: Client) -> Mapper:
 
 
 @contextlib.contextmanager
-def dask_mapper(scheduler: str | None = None, *, workers: int | None = None) -> Iterator[Mapper]:
+def dask_mapper(scheduler: str | None = None, *, workers: int | None = None,
+                timeout_s: float = CONNECT_TIMEOUT_S) -> Iterator[Mapper]:
     """A Dask-backed mapper for ``scheduler`` (an address; a local cluster if None), closed at the end.
 
     >>> with dask_mapper("tcp://127.0.0.1:8786") as mapper:   # doctest: +SKIP
     ...     columns = mapper(evaluate_column, parameters)
     """
-    with dask_client(workers=workers, scheduler=scheduler) as client:
+    with dask_client(workers=workers, scheduler=scheduler, timeout_s=timeout_s) as client:
         yield client_mapper(client)
 
 
@@ -143,6 +149,16 @@ def address_of(client: Client) -> str:
 def worker_count(client: Client) -> int:
     """Workers connected to the client's scheduler now."""
     return len(client.scheduler_info().get("workers", {}))
+
+
+def worker_address() -> str:
+    """The address of the Dask worker running the calling task ("" outside a worker)."""
+    try:
+        from distributed import get_worker
+
+        return str(get_worker().address)
+    except (ImportError, ValueError):  # not in a worker
+        return ""
 
 
 def wait_for_workers(client: Client, count: int, timeout_s: float) -> None:
@@ -159,5 +175,6 @@ __all__ = [
     "dask_mapper",
     "default_workers",
     "wait_for_workers",
+    "worker_address",
     "worker_count",
 ]

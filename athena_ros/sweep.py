@@ -54,7 +54,7 @@ when complete), values in the ``--units`` system (:mod:`athena_ros.units`):
   every probe); events (``jar_fire_times_s``: the jar's firing times,
   space-separated; ``events``: every event as ``KIND@TIME``); convergence
   (``steps``, ``nonconverged_steps``, ``max_iterations``); the member's wall
-  seconds in its worker (``wall_s``); ``status`` (``ok``, ``bad_input``,
+  seconds in its worker (``wall_s``) and that worker's address (``worker``); ``status`` (``ok``, ``bad_input``,
   ``diverged``, ``failed``, ``error``) and ``error`` (its one-line message).
   Cells with no value are empty.
 * ``envelopes.csv`` — ``time_s``, then ``CHANNEL_U.P10``, ``CHANNEL_U.P50``,
@@ -390,6 +390,7 @@ class MemberRun:
     error: str = ""
     result: SimulationResult | None = None
     wall_s: float = math.nan
+    worker: str = ""
 
 
 def _one_line(text: str) -> str:
@@ -401,21 +402,23 @@ def run_member(scenario: Scenario) -> MemberRun:
 
     Never raises for the run's own failures: they come back as the member's status.
     """
+    from athena_ros.cluster import worker_address
     from athena_ros.simulate import simulate
 
     start = wallclock.perf_counter()
+    where = worker_address()
     try:
         result = simulate(scenario)
     except ConvergenceError as error:
-        return MemberRun("diverged", _one_line(str(error)), wall_s=wallclock.perf_counter() - start)
+        return MemberRun("diverged", _one_line(str(error)), wall_s=wallclock.perf_counter() - start, worker=where)
     except AthenaError as error:
-        return MemberRun("failed", _one_line(str(error)), wall_s=wallclock.perf_counter() - start)
+        return MemberRun("failed", _one_line(str(error)), wall_s=wallclock.perf_counter() - start, worker=where)
     except Exception as error:  # a bug must not end the other members; the table names it
         message = _one_line(f"{type(error).__name__}: {error}")
-        return MemberRun("error", message, wall_s=wallclock.perf_counter() - start)
+        return MemberRun("error", message, wall_s=wallclock.perf_counter() - start, worker=where)
     nodes = result.node_md.size
     compact = replace(result, tension_profile=np.empty((0, nodes)), torque_profile=np.empty((0, nodes)))
-    return MemberRun("ok", result=compact, wall_s=wallclock.perf_counter() - start)
+    return MemberRun("ok", result=compact, wall_s=wallclock.perf_counter() - start, worker=where)
 
 
 @dataclass
@@ -428,6 +431,7 @@ class Member:
     error: str = ""
     result: SimulationResult | None = None
     wall_s: float = math.nan
+    worker: str = ""
     scenario: Scenario | None = None
 
 
@@ -520,8 +524,8 @@ def run(sweep: Sweep, client: Client, *, progress: bool = False, on_submitted: A
             except Exception as error:  # the task itself was lost (worker died, KilledWorker, cancelled)
                 outcome = MemberRun("error", _one_line(f"{type(error).__name__}: {error}"))
             future.release()
-            member.status, member.error, member.result, member.wall_s = (
-                outcome.status, outcome.error, outcome.result, outcome.wall_s)
+            member.status, member.error, member.result, member.wall_s, member.worker = (
+                outcome.status, outcome.error, outcome.result, outcome.wall_s, outcome.worker)
             member.scenario = None  # the worker's copy ran; keep the client's memory to the results
             failed += outcome.status != "ok"
             bar.update(f"{failed} failed" if failed else "")
@@ -568,7 +572,7 @@ def member_columns(sweep: Sweep, system: UnitSystem) -> tuple[list[str], list[li
     columns = [r.column(system) for r in sweep.ranges]
     header = ["index", *(name for name, _ in columns), *(column for _, _, column in extremes),
               "jar_fire_times_s", "events", "steps", "nonconverged_steps", "max_iterations", "wall_s",
-              "status", "error"]
+              "worker", "status", "error"]
     rows = []
     for member in sweep.members:
         cells = [str(member.index)]
@@ -585,7 +589,7 @@ def member_columns(sweep: Sweep, system: UnitSystem) -> tuple[list[str], list[li
             cells.append(" ".join(f"{e['event']}@{e['time_s']:.9g}" for e in info["events"]))
             convergence = info["convergence"]
             cells += [str(info["steps"]), str(convergence["nonconverged_steps"]), str(convergence["max_iterations"])]
-        cells += [_cell(member.wall_s), member.status, member.error]
+        cells += [_cell(member.wall_s), member.worker, member.status, member.error]
         rows.append(cells)
     return header, rows
 
