@@ -34,7 +34,7 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-from athena_ros.model.config import Scenario
+from athena_ros.model.config import Scenario, SectionKind
 from athena_ros.model.engine import Engine, ProbeValues, Snapshot
 
 FloatArray = NDArray[np.float64]
@@ -84,6 +84,20 @@ def length_in_hole(engine: Engine) -> float:
     if value is not None:
         return float(value)
     return float(np.asarray(engine.node_md, dtype=float)[-1])
+
+
+def downhole_node(scenario: Scenario, engine: Engine) -> int:
+    """The default downhole node: the top node of the first tool-like section (tool, jar, accelerator,
+    fish: a wireline string's cablehead, a pipe string's BHA top), else the bottom node.
+
+    From the engine's own section ranges (``Engine.section_nodes()``), not from the sections' rest MDs:
+    the current MDs of a stretched or moving string no longer match those
+    (:func:`athena_ros.twin.messages.default_downhole_node` is the rest-MD version).
+    """
+    for section, nodes in zip(scenario.string, engine.section_nodes().values(), strict=True):
+        if section.kind not in (SectionKind.CABLE, SectionKind.PIPE):
+            return int(nodes.start)
+    return node_count(engine) - 1
 
 
 def md_probes(scenario: Scenario) -> dict[str, float]:

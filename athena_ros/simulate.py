@@ -34,7 +34,6 @@ from athena_ros.model.config import Scenario
 from athena_ros.model.engine import Engine, Event, Snapshot, SurfaceCommand
 from athena_ros.model.timeline import profile_integral, profile_value, step_times
 from athena_ros.run import NS, Run, Sample
-from athena_ros.twin.messages import default_downhole_node
 
 FloatArray = NDArray[np.float64]
 
@@ -249,8 +248,7 @@ def simulate(
     sampler = _Sampler(probe_names, engine.section_nodes(), depth.md_probes(scenario))
     velocity_profile = scenario.surface.velocity
     position_profile = scenario.surface.position
-    node_md = np.asarray(engine.node_md, dtype=float)
-    run = Run(engine, output_interval=interval, downhole_node=default_downhole_node(scenario, node_md))
+    run = Run(engine, output_interval=interval, downhole_node=depth.downhole_node(scenario, engine))
 
     def commanded_velocity(t: float) -> float:
         if velocity_profile is not None:

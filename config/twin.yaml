@@ -13,6 +13,8 @@ athena_twin:
     input_timeout: 1.0       # s: older input is stale (WARN; ERROR at 5x), [0.01, 3600]
     max_lag: 0.5             # s: lag beyond which the model skips ahead (overrun), [0.01, 60], >= 5/tick_rate + 2 dt
     safe_working_load: 0.0   # N: tension alarm threshold; 0 = off, [0, 1e8]
+    td_alarm_distance: 30.0  # m: APPROACHING TD alarm while the tool is this close to TD (well depth); 0 = off
+    surface_alarm_distance: 60.0  # m: TOOL NEAR SURFACE alarm while the tool's MD is below this; 0 = off
     input_delay: 0.05        # s: the model runs this far behind the clock, so a stamped input (surface/joint_states)
                              #    arriving up to this late takes effect at its header stamp, [0, 1]
     foxglove_port: 0         # Foxglove WebSocket server (live view, layout config/foxglove/athena.json); 0 = off

@@ -86,7 +86,7 @@ from athena_ros.run import NS, Sample
 from athena_ros.twin import joint_states, params, topics
 from athena_ros.twin.core import ERROR, OK, US, WARN, InputKind, TwinCore, TwinSettings, window_stats
 from athena_ros.twin.diagnostics import DiagnosticEntry
-from athena_ros.twin.messages import MessageMaker, sample_messages
+from athena_ros.twin.messages import MessageMaker, StringMdWatch, sample_messages
 from athena_ros.twin.topics import QosKind, TopicSpec
 
 NODE_NAME = "athena_twin"
@@ -190,6 +190,8 @@ class TwinNode(Node):
         self._resolved = {spec.name: self.resolve_topic_name(spec.name) for spec in topics.ALL_TOPICS}
         self.view: Any = None
         self._view_md = False  # a Foxglove client subscribed to string/md: send it again (server thread sets it)
+        #: string/md again when nodes enter or leave at the surface (published at start, then on a change).
+        self._md_watch = StringMdWatch(initial=self.core.topology_version)
         if int(values["foxglove_port"]) > 0:
             from athena_ros.ros.foxglove_view import FoxgloveView
 
@@ -560,7 +562,12 @@ class TwinNode(Node):
         self.core.set_condition("NO CLOCK", True, text, self.now_ns())
 
     def _publish_sample(self, s: Sample) -> None:
-        """One output sample on its topics: the messages of :func:`athena_ros.twin.messages.sample_messages`."""
+        """One output sample on its topics: the messages of :func:`athena_ros.twin.messages.sample_messages`
+        (after ``string/md`` when the sample's nodes are not those of the last one published)."""
+        md = self._md_watch.due(s)
+        if md is not None:
+            self._publish(topics.STRING_MD, float_array(md), s.stamp_ns)
+            self._view_md = True
         for spec, msg in sample_messages(s, RCLPY_MESSAGES):
             self._publish(spec, msg, s.stamp_ns)
 

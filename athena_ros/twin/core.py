@@ -90,6 +90,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+import athena_ros.depth as depth
 from athena_ros import limits
 from athena_ros.errors import ConvergenceError, InputError
 from athena_ros.model import si
@@ -97,8 +98,8 @@ from athena_ros.model.config import Scenario, SectionKind
 from athena_ros.model.engine import Engine, Event, Snapshot, SurfaceCommand
 from athena_ros.run import NS, Cadence, Run, Sample, StepResult
 from athena_ros.twin import topics
+from athena_ros.twin.depth import DepthAlarms, DepthAlarmSettings, node_caches, payout, topology_changed
 from athena_ros.twin.diagnostics import DiagnosticEntry
-from athena_ros.twin.messages import default_downhole_node
 from athena_ros.twin.residuals import Residual, ResidualSettings, ResidualTracker
 from athena_ros.twin.topics import TopicSpec
 
@@ -203,7 +204,7 @@ class TwinSettings:
 
     ``publish_interval`` is the model time between output samples (1 /
     ``publish_rate``), rounded to a whole number of steps.  ``downhole_probe``
-    empty means :func:`default_downhole_node`.  ``safe_working_load`` None
+    empty means :func:`athena_ros.depth.downhole_node` (the top of the first tool-like section).  ``safe_working_load`` None
     switches that alarm off.  ``breaking_load_factor``: a tension beyond this
     multiple of a section's estimated breaking load is an implausible model
     state.  ``max_pending`` bounds the samples and alarm lines kept for
@@ -222,6 +223,8 @@ class TwinSettings:
     breaking_load_factor: float = 3.0
     max_pending: int | None = None
     limits: InputLimits = field(default_factory=InputLimits)
+    #: Tool near TD / near the surface: the alarm distances (:mod:`athena_ros.twin.depth`).
+    depth_alarms: DepthAlarmSettings = field(default_factory=DepthAlarmSettings)
     #: Measured vs predicted: deviation thresholds and hold (:mod:`athena_ros.twin.residuals`).
     residuals: ResidualSettings = field(default_factory=ResidualSettings)
 
@@ -411,12 +414,13 @@ class TwinCore:
                 names = ", ".join(sorted(self.probe_nodes))
                 msg = f"downhole_probe {settings.downhole_probe!r} is not a probe of the scenario (probes: {names})"
                 raise InputError(msg)
-            self.downhole_node = self.probe_nodes[settings.downhole_probe]
+            downhole = self.probe_nodes[settings.downhole_probe]
         else:
-            self.downhole_node = default_downhole_node(scenario, self.node_md)
+            downhole = depth.downhole_node(scenario, engine)
         self.bottom_node = int(self.node_md.size - 1)
-        self._sections = section_node_ranges(scenario, self.node_md)
-        self._cablehead = cablehead_node(scenario, self.node_md)
+        caches = node_caches(scenario, engine)  # twin/depth.py: refreshed when nodes enter or leave
+        self._sections, self._cablehead, self._topology = caches.sections, caches.cablehead, caches.topology_version
+        self._depth_alarms = DepthAlarms(scenario.well.depth)
         self._dt_ns = settings.dt_ns
         self._dt = self._dt_ns / NS
         self._t0_ns: int | None = None
@@ -429,7 +433,8 @@ class TwinCore:
         self._alarm_events: deque[AlarmEvent] = deque()
         self._alarms: dict[str, _Alarm] = {}
         #: The one driver: engine, model steps, iteration statistics, output cadence, events.
-        self._run = Run(engine, output_interval=self._publish_interval(settings), downhole_node=self.downhole_node)
+        self._run = Run(engine, output_interval=self._publish_interval(settings), downhole_node=downhole,
+                        downhole_probe=settings.downhole_probe or None)
         self._element_md = 0.5 * (self.node_md[:-1] + self.node_md[1:])
         self.breaking_load = element_breaking_load(self.engine)
         self._inverse_breaking = 1.0 / self.breaking_load
@@ -454,6 +459,27 @@ class TwinCore:
     @property
     def engine(self) -> Engine:
         return self._run.engine
+
+    @property
+    def topology_version(self) -> int:
+        """The engine's topology version of :attr:`node_md` (twin/depth.py)."""
+        return self._topology
+
+    @property
+    def downhole_node(self) -> int:
+        """The node ``downhole/tension`` reads now (it follows the string: :attr:`Run.downhole_node`)."""
+        return self._run.downhole_node
+
+    def _refresh_nodes(self) -> None:
+        """Nodes entered or left at the surface (payout / pull-in) or a new engine: rebuild what depends on
+        the node count (twin/depth.py :class:`~athena_ros.twin.depth.NodeCaches`)."""
+        caches = node_caches(self.scenario, self.engine)
+        self.node_md = caches.node_md
+        self.bottom_node = int(caches.node_md.size - 1)
+        self._sections, self._cablehead, self._topology = caches.sections, caches.cablehead, caches.topology_version
+        self._element_md = caches.element_md
+        self.breaking_load = element_breaking_load(self.engine)
+        self._inverse_breaking = 1.0 / self.breaking_load
 
     @property
     def settings(self) -> TwinSettings:
@@ -862,6 +888,8 @@ class TwinCore:
         if step.error is not None:
             self._diverged(step.error, step)
             return
+        if topology_changed(self.engine, self._topology):
+            self._refresh_nodes()
         # Views of the engine's flat state, not a State copy: this runs every step at 1 kHz.
         tension, torque = self.engine.element_tension, self.engine.element_torque
         problem = self._implausible(tension, torque, self.engine.hookload)
@@ -926,6 +954,7 @@ class TwinCore:
             reraise=True,
         )
         self._note_events(self._run.replace_engine(self._factory(self.scenario)))
+        self._refresh_nodes()
         if self._axial_mode is InputKind.WINCH_POSITION:
             counter = self._inputs[InputKind.WINCH_POSITION].value or 0.0
             self._position_offset = -counter
@@ -938,7 +967,11 @@ class TwinCore:
         if limit is not None and len(self._samples) >= limit:
             self._samples.popleft()
             self.dropped_samples += 1
-        self._samples.append(self._run.sample(stamp_ns=self.model_stamp_ns, model_time=self.model_time))
+        sample = self._run.sample(stamp_ns=self.model_stamp_ns, model_time=self.model_time)
+        self._samples.append(sample)
+        moved = payout(sample.length_in_hole, sample.node_md)
+        for code, text in self._depth_alarms.active(sample.tool_md, moved, self.settings.depth_alarms):
+            self._raise_alarm(code, text, sample.stamp_ns)
 
     def pop_samples(self) -> list[Sample]:
         """Output samples produced since the last call (model time order)."""

@@ -98,8 +98,9 @@ class StringMdWatch:
     changes (nodes entered or left at the surface: the profiles' node count changed).  Live node,
     replay and the bag export of a simulation share it, so they republish at the same samples."""
 
-    def __init__(self) -> None:
-        self.version: int | None = None
+    def __init__(self, initial: int | None = None) -> None:
+        """``initial``: the version whose ``string/md`` was published already (None: none yet)."""
+        self.version: int | None = initial
 
     def due(self, sample: Sample) -> np.ndarray | None:
         """The node MDs to publish with ``sample``, or None when the last ones still stand."""

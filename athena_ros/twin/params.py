@@ -29,6 +29,7 @@ from pathlib import Path
 from athena_ros.errors import InputError
 from athena_ros.model.config import Scenario
 from athena_ros.twin.core import InputLimits, TwinSettings
+from athena_ros.twin.depth import DepthAlarmSettings
 from athena_ros.twin.residuals import ResidualSettings
 
 ParamValue = str | float | bool | int
@@ -66,6 +67,7 @@ class ParamSpec:
 
 _LIMITS = InputLimits()
 _RESIDUALS = ResidualSettings()
+_DEPTH = DepthAlarmSettings()
 #: The twin's defaults, one place: the fields of :class:`~athena_ros.twin.core.TwinSettings` (and
 #: :class:`~athena_ros.twin.core.InputLimits` above); the parameters below read them.
 _SETTINGS: Mapping[str, object] = {f.name: f.default for f in fields(TwinSettings) if f.default is not MISSING}
@@ -133,6 +135,14 @@ PARAMS: tuple[ParamSpec, ...] = (
               read_only=False,
               description="how long a residual must stay beyond (then within) its threshold to raise (clear) "
                           "the DEVIATION alarm"),
+    ParamSpec(name="td_alarm_distance", kind=float, default=_DEPTH.td_distance, unit="m", low=0.0, high=10000.0,
+              read_only=False,
+              description="APPROACHING TD alarm while running in with the tool (downhole/md) within this "
+                          "distance of TD (the well's depth); 0 = off (twin/depth.py)"),
+    ParamSpec(name="surface_alarm_distance", kind=float, default=_DEPTH.surface_distance, unit="m", low=0.0,
+              high=10000.0, read_only=False,
+              description="TOOL NEAR SURFACE alarm while pulling out with the tool's MD within this distance "
+                          "of the surface; 0 = off"),
     ParamSpec(name="foxglove_port", kind=int, default=0, low=0, high=65535,
               description="TCP port of the embedded Foxglove WebSocket server (live view); 0 = off"),
     ParamSpec(name="foxglove_host", kind=str, default="127.0.0.1",
@@ -219,6 +229,8 @@ def settings_from(values: Mapping[str, ParamValue], scenario: Scenario) -> TwinS
         residuals=ResidualSettings(threshold_hookload=number("residual_threshold_hookload"),
                                    threshold_torque=number("residual_threshold_torque"),
                                    hold=number("residual_hold")),
+        depth_alarms=DepthAlarmSettings(td_distance=number("td_alarm_distance"),
+                                        surface_distance=number("surface_alarm_distance")),
     )
 
 
