@@ -103,6 +103,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub.add_parser("bench", help="per-step cost and real-time factor of the engine (athena bench -h)")
     sub.add_parser("calibrate", help="fit friction/damping to a bag's measured hook load and torque (athena calibrate -h)")
     sub.add_parser("sweep", help="an ensemble of a scenario with numbers varied, as Dask tasks (athena sweep -h)")
+    sub.add_parser("forecast", help="run a scenario to T, then project H s ahead under an assumed motion (athena forecast -h)")
 
     from athena_ros.ros.cli import add_subcommands  # registers twin, play, replay, demo (lazy rclpy imports)
 
@@ -111,7 +112,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 #: Verbs with their own argument parser: everything after the verb goes to it unchanged.
-_PASS_THROUGH = {"calibrate": "athena_ros.calibrate", "steady": "athena_ros.steady_output", "bench": "athena_ros.bench", "sweep": "athena_ros.sweep"}
+_PASS_THROUGH = {"calibrate": "athena_ros.calibrate", "steady": "athena_ros.steady_output", "bench": "athena_ros.bench", "sweep": "athena_ros.sweep",
+                 "forecast": "athena_ros.forecast"}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

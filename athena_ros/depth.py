@@ -11,10 +11,12 @@ What the engine provides (the payout / pull-in engine): ``Engine.node_md``, ever
 element splits or merges), ``Engine.n_nodes``, ``Engine.tool_md`` (the bottom node's MD),
 ``Engine.length_in_hole`` (the rest length of string below the surface point, m),
 ``Engine.probe_nodes`` (kept current: node indices shift when a node enters at the surface) and
-``Engine.topology_version`` (an int that changes on every split or merge).  An engine without
-``topology_version`` is a fixed mesh (its ``node_md`` is the rest MD): the current MD is then
-rest MD + the absolute displacement u of the snapshot, and the length in the hole is the mesh's
-rest length.
+``Engine.topology_version`` (an int that changes on every split or merge).  At t = 0 every node is
+at its rest MD (the string as the scenario lists it is what hangs in the hole; its initial stretch
+is the reference, so a string as long as the hole stands on TD); later it is rest MD + the
+displacement since t = 0.  An engine without ``topology_version`` is a fixed mesh (its
+``node_md`` is the rest MD): the current MD is then rest MD + the snapshot's displacement, and the
+length in the hole is the mesh's rest length.
 
 ``md`` probes (scenario ``probes:``) stay at their depth in the hole: their values are the
 string's there, linear in MD between the two nodes that bracket the depth (:func:`bracket`), and
@@ -65,8 +67,7 @@ def current_node_md(engine: Engine, snapshot: Snapshot | None = None) -> FloatAr
     if is_moving_engine(engine):
         return md.copy()
     snap = snapshot if snapshot is not None else engine.snapshot()
-    return np.asarray(md + np.asarray(engine.initial_u, dtype=float) + np.asarray(snap.displacement, dtype=float),
-                      dtype=float)
+    return np.asarray(md + np.asarray(snap.displacement, dtype=float), dtype=float)
 
 
 def tool_md(engine: Engine, node_md: FloatArray | None = None) -> float:

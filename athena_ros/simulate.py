@@ -41,6 +41,8 @@ FloatArray = NDArray[np.float64]
 VELOCITY_DIFFERENCE_STEP = 1e-6
 #: The engine event of a string pulled out past its top section's length: the run ends there.
 PULLED_OUT = "pulled_out"
+#: A step ending within this fraction of its dt after ``simulate(start_time=...)`` is before the start.
+START_SLACK = 1e-9
 #: Wall-clock seconds between ``progress`` calls.
 PROGRESS_INTERVAL = 0.2
 
@@ -236,8 +238,13 @@ def simulate(
     *,
     progress: Callable[[float, float], None] | None = None,
     engine: Engine | None = None,
+    start_time: float = 0.0,
 ) -> SimulationResult:
     """Run ``scenario`` from t = 0 to its duration; ``progress(t, duration)`` is called now and then.
+
+    ``start_time`` > 0: ``engine`` is already at model time ``start_time`` (a fork of a run of the same steps,
+    ``athena forecast``): the run goes on from there over the steps that end after it, the first
+    sample is the state at ``start_time`` and the samples after it fall where the whole run's do.
 
     The stepping, cadence, statistics and events are :class:`athena_ros.run.Run`'s (the twin's too).
     """
@@ -269,11 +276,15 @@ def simulate(
         sample = run.sample(stamp_ns=round(t * NS), model_time=t)
         sampler.add(run.snapshot, sample, commanded_velocity(t), commanded_rotary(t), sections.now(sample))
 
-    record(0.0)
+    record(start_time)
+    if start_time > 0.0:
+        run.cadence.due(start_time, solver.dt)  # the next sample after it, on the whole run's grid
     events: list[Event] = []
     start = wallclock.perf_counter()
     last_report = start
     for t, dt in step_times(solver):
+        if t <= start_time + START_SLACK * dt:
+            continue
         final = t >= solver.duration and t > sampler.rows[-1].time
         step = run.step(dt, surface_command(scenario, t), time=t, final=final)
         if step.error is not None:

@@ -4,9 +4,8 @@
   after ``hookload_*`` (scenario.md's column order), in both unit systems (athena_ros/units.py);
 * an ``md`` probe stays at its depth in the hole and reads the string's values there, linear
   between the two nodes around it (athena_ros/depth.py): against a hand computation on three
-  nodes, and against the analytic hanging cable (tension = weight below the material point that
-  hangs at that depth, its depth = rest MD + the stretch above it) at two element lengths, where the
-  nearest node would be off by up to half an element's weight;
+  nodes, and against the analytic hanging cable (tension = weight below that depth) at two element
+  lengths, where the nearest node would be off by up to half an element's weight;
 * empty cells (NaN in the arrays) while no string is at an md probe's depth, filled once the tool
   has run in past it; summary.json stays valid JSON (no NaN) and lists where the tool went.
 """
@@ -15,12 +14,11 @@ from __future__ import annotations
 
 import csv
 import json
-import math
 from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import CABLE_STRETCH, CABLE_WEIGHT, FOOT, INCH, LBF, cable, make_scenario, tube
+from conftest import CABLE_WEIGHT, FOOT, INCH, LBF, cable, make_scenario, tube
 
 from athena_ros import depth
 from athena_ros.cli import main as athena
@@ -86,24 +84,19 @@ def test_bracket_interpolates_linearly_between_the_two_nodes_around_the_depth() 
 
 @pytest.mark.parametrize("element_length", [50.0 * FOOT, 30.0 * FOOT])
 def test_md_probe_reads_the_hanging_cable_at_its_depth_in_the_hole(element_length: float) -> None:
-    """Cable (w, EA) with a tool W at rest in a dry vertical hole: the material point s hangs at
-    d(s) = s + [w(L s − s²/2) + W s]/EA and carries T(s) = w(L − s) + W.  An md probe at D reads
-    T(s(D)) within 1e-6 (the linear interpolation of a quadratic d(s) over one element is off by
-    h²w/(8EA), 1e-5 m); the nearest node would read up to w·h/2 off (≈ 35 N at 50 ft)."""
-    ea = 1.0 / CABLE_STRETCH
+    """Cable (w) with a tool W at rest in a dry vertical hole (t = 0: each material point at its rest
+    MD, athena_ros/depth.py): an md probe at D, 0.4 of the way between two nodes, reads the weight below
+    it, T(D) = w(L − D) + W, within 1e-9 (T is linear along the cable, so the interpolation is exact);
+    the nearest node's own reading is 0.4 of an element's weight (≈ 29 N at 50 ft) off."""
     w, weight = CABLE_WEIGHT, TOOL_WEIGHT
     engine = Engine(_hanging_string(element_length, duration=0.01))
     md0 = depth.current_node_md(engine)
     i = int(np.searchsorted(md0, 500.0))
-    probe_depth = float(0.6 * md0[i] + 0.4 * md0[i + 1])  # between two nodes, 0.4 of the way down
+    probe_depth = float(0.6 * md0[i] + 0.4 * md0[i + 1])
     result = simulate(_hanging_string(element_length, probes=(("deep", probe_depth),), duration=0.01))
-    # s from D = s + (w L s − w s²/2 + W s)/EA: a quadratic a s² + b s + c = 0
-    a, b, c = -w / (2 * ea), 1.0 + (w * CABLE_LENGTH + weight) / ea, -probe_depth
-    s = (-b + math.sqrt(b * b - 4 * a * c)) / (2 * a)
-    expected = w * (CABLE_LENGTH - s) + weight
-    assert result["deep.tension"][0] == pytest.approx(expected, rel=1e-6)
+    expected = w * (CABLE_LENGTH - probe_depth) + weight
+    assert result["deep.tension"][0] == pytest.approx(expected, rel=1e-9)
     assert result["deep.md"][0] == probe_depth
-    # the nearest node's own reading is 0.4 of an element's weight off
     snapshot = engine.snapshot()
     assert snapshot.tension_at_node is not None
     nearest = int(np.argmin(np.abs(md0 - probe_depth)))
@@ -117,7 +110,7 @@ def test_section_probes_report_their_node_md_and_the_length_in_the_hole() -> Non
     md0 = result.node_md_profile[0, : result.node_count[0]]
     assert result["bottom.md"][0] == pytest.approx(md0[-1], abs=1e-12) == pytest.approx(result["tool_md"][0])
     assert result["cable.md"][0] == pytest.approx(md0[0], abs=1e-12)
-    assert result["tool.md"][0] > CABLE_LENGTH  # the cable's stretch puts the tool top below its rest MD
+    assert result["tool.md"][0] == pytest.approx(CABLE_LENGTH, abs=1e-9)  # t = 0: the rest MD
     assert result["length_in_hole"][0] == pytest.approx(CABLE_LENGTH + TOOL_LENGTH, rel=1e-9)
 
 

@@ -62,7 +62,7 @@ def test_downhole_md_is_the_tool_depth_and_follows_the_winch_velocity() -> None:
     core = _core(td=1000.0)
     first = core.pop_samples()[0]
     assert first.tool_md == pytest.approx(float(first.node_md[-1]))
-    assert first.tool_md > CABLE_LENGTH + TOOL_LENGTH  # the cable's stretch hangs it below its rest length
+    assert first.tool_md == pytest.approx(CABLE_LENGTH + TOOL_LENGTH, abs=1e-9)  # t = 0: the rest MD
     _drive(core, InputKind.WINCH_VELOCITY, [1.0] * 20 + [0.0] * 5)
     last = core.pop_samples()[-1]
     assert last.tool_md - first.tool_md == pytest.approx(2.0, abs=0.2)

@@ -99,6 +99,7 @@ docs/physics-notes.md gives the argument and the numbers.
 
 from __future__ import annotations
 
+import copy
 import enum
 import math
 from dataclasses import dataclass, field
@@ -408,6 +409,60 @@ class Engine:
         """
         drained, self.events = self.events, []
         return drained
+
+    # ------------------------------------------------------------------ copies (forecast, what-if)
+
+    #: Attributes a fork shares with its original instead of copying: the scenario and the well path
+    #: (immutable: the hole does not change).  Everything else (every flat array, the mesh, geometry and
+    #: contact model a moving string updates, the caches, the events, any attribute added later) is copied.
+    FORK_SHARED = ("scenario", "path")
+
+    def fork(self) -> Engine:
+        """An independent engine in this engine's state, now (``athena forecast``, the live forecast).
+
+        ``copy.deepcopy`` of the engine with the :data:`FORK_SHARED` objects shared: every numpy
+        array (the kernel's flat state with its cached factorisations, the model rows), the Python-side
+        state (events, weight cache, whatever attributes the engine has) is copied, so stepping the
+        fork N steps gives bit for bit what stepping this engine N steps gives, and never changes this
+        engine (test_forecast.py).  Generic on purpose: a new attribute is copied without a change here;
+        one that must be shared for speed has to be immutable during a step to join FORK_SHARED.
+        About 0.5 ms for 1,000 elements.
+        """
+        memo: dict[int, object] = {}
+        for name in self.FORK_SHARED:
+            if name in self.__dict__:
+                value = self.__dict__[name]
+                memo[id(value)] = value
+        return copy.deepcopy(self, memo)
+
+    @property
+    def bottom_force(self) -> float:
+        """What the bottom condition pulls the bottom node downhole with after the last step, N (a scalar read)."""
+        return float(self._scalars[kernel.S_BOT_F])
+
+    def checkpoint(self) -> Engine:
+        """A saved copy of the current state (a :meth:`fork` not to be stepped): :meth:`restore` returns to it."""
+        return self.fork()
+
+    def restore(self, checkpoint: Engine) -> None:
+        """Go back to ``checkpoint`` (from :meth:`checkpoint`; it stays usable for another restore).
+
+        Arrays of the same shape are written in place (views of them stay valid); anything else
+        (an array whose size changed with the string's length, a Python attribute) is replaced by a copy.
+        """
+        if not isinstance(checkpoint, Engine) or checkpoint.scenario is not self.scenario:
+            msg = "restore takes a checkpoint of an engine of the same scenario"
+            raise ValueError(msg)
+        copied = checkpoint.fork().__dict__
+        for name in [n for n in self.__dict__ if n not in copied]:
+            del self.__dict__[name]
+        for name, value in copied.items():
+            mine = self.__dict__.get(name)
+            if (isinstance(mine, np.ndarray) and isinstance(value, np.ndarray) and mine.shape == value.shape
+                    and mine.dtype == value.dtype and mine.flags.writeable):
+                np.copyto(mine, value)
+            else:
+                self.__dict__[name] = value
 
     def _jar_model(self) -> JarModel | None:
         e = self.mesh.jar_element

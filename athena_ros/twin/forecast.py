@@ -1,0 +1,450 @@
+"""The forecast: a fork of the engine projected ahead under an assumed surface motion (no ROS here).
+
+"At this speed the jar fires in 12 s; the cablehead passes its safe working load in 40 s."  A
+:class:`Forecaster` takes an independent copy of the engine (:meth:`Engine.fork
+<athena_ros.model.engine.Engine.fork>`, ~0.2 ms for 1,000 elements), steps it ``horizon`` seconds
+ahead under a surface command and returns a :class:`ForecastResult`:
+
+* the predicted hook load and downhole tension, one point every ``series_step`` of model time
+  (the first point is the state forked, "now"); the series the node publishes on
+  ``forecast/hookload`` and ``forecast/downhole/tension``;
+* the largest downhole tension over the horizon and when, taken at *every* step (a jar blow
+  lasts milliseconds; a sampled series would miss it);
+* the engine's events (``jar_firing``, ``torque_limit`` = top-drive stall, ``bottom_release``,
+  ``td_tag`` where the engine has it, ...), with their model times;
+* the first time each load limit is passed (:class:`LoadLimits`, the twin core's load alarms:
+  ``SAFE WORKING LOAD`` anywhere in the string, ``MAKE-UP TORQUE`` of a section,
+  ``CABLE COMPRESSION`` at the cablehead), checked at every step;
+* ``jar_fire_in`` (s from now to the first ``jar_firing``; NaN when the jar does not fire within
+  the horizon) and the alarm lines of ``forecast/alarms`` (:meth:`ForecastResult.alarm_text`).
+
+The projection runs the engine's own step (``Engine.step``, the compiled ``nogil`` kernel), so a
+forecast under the motion that then really happens is the run itself, bit for bit
+(test_forecast.py).  The live node (:mod:`athena_ros.ros.node`) forks at a tick and runs the
+forecast in a background thread under :func:`hold_command` (the current inputs held); the kernel
+releases the GIL, so the live loop keeps stepping meanwhile.  ``athena forecast``
+(:mod:`athena_ros.forecast`) projects a scenario offline and writes simulate's layout.
+
+Assumptions about the surface (the offline verb offers all three; the node uses ``hold``):
+
+* ``hold``: the current axial speed and rotary speed are kept;
+* ``stop``: both are brought to zero at a constant deceleration, :data:`STOP_DECELERATION`
+  (0.5 m/s², ~100 ft/min per second: a winch or drawworks brought to a controlled stop) and
+  :data:`STOP_ROTARY_DECELERATION` (2 rad/s², 100 RPM to rest in ~5 s);
+* a planned profile of speed (and RPM) against time from now (``athena forecast --assume profile``).
+"""
+
+from __future__ import annotations
+
+import math
+import time as wallclock
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, NamedTuple
+
+import numba
+import numpy as np
+
+from athena_ros.errors import ConvergenceError
+from athena_ros.model.config import Scenario, SectionKind
+from athena_ros.model.engine import Engine, Event, SurfaceCommand
+
+if TYPE_CHECKING:
+    from athena_ros.twin.core import TwinCore
+
+#: Defaults of the node's ``forecast_rate`` (Hz; 0 = off) and ``forecast_horizon`` (s) parameters.
+DEFAULT_RATE = 1.0
+DEFAULT_HORIZON = 30.0
+#: Model time between the points of the predicted series, s (rounded to whole steps).
+SERIES_STEP = 0.1
+#: ``stop``: axial deceleration of the surface, m/s² (~100 ft/min per second).
+STOP_DECELERATION = 0.5
+#: ``stop``: rotary deceleration of the top drive, rad/s² (100 RPM to rest in about 5 s).
+STOP_ROTARY_DECELERATION = 2.0
+#: Event kind of the jar firing (Engine: ``jar_`` + the state entered).
+JAR_FIRE = "jar_firing"
+
+CommandAt = Callable[[float], SurfaceCommand]
+
+
+# --------------------------------------------------------------------------- limits
+
+
+class LimitPass(NamedTuple):
+    """The first time a load limit is passed: model time (s), alarm code (as the twin core's), text."""
+
+    time: float
+    code: str
+    text: str
+
+
+@dataclass(frozen=True, kw_only=True, eq=False)
+class LoadLimits:
+    """The twin core's load alarms (twin/core.py ``_check_loads``) as arrays for a per-step check.
+
+    ``safe_working_load`` (N, None = off): tension anywhere above it.  Per section with a
+    ``makeup_torque``: |torque| of its elements above it.  ``cablehead_element``: the last cable
+    element, whose tension below zero is the cable in compression at the cablehead.
+    """
+
+    safe_working_load: float | None
+    section_first: np.ndarray  # (k,) first element of each section with a make-up torque
+    section_last: np.ndarray  # (k,) one past its last element
+    section_limit: np.ndarray  # (k,) make-up torque, N·m
+    section_names: tuple[str, ...]
+    cablehead_element: int  # -1: none
+    element_md: np.ndarray
+
+    @classmethod
+    def of(cls, scenario: Scenario, engine: Engine, *, safe_working_load: float | None = None) -> LoadLimits:
+        """The limits of ``scenario`` on ``engine``'s current nodes (``Engine.section_nodes``)."""
+        node_md = np.asarray(engine.node_md, dtype=float)
+        first, last, limit, names = [], [], [], []
+        cablehead = -1
+        seen_cable = False
+        for index, (section, nodes) in enumerate(zip(scenario.string, engine.section_nodes().values(), strict=True)):
+            a, b = int(nodes.start), int(nodes.stop) - 1  # its elements: a .. b-1
+            if section.makeup_torque is not None and b > a:
+                first.append(a)
+                last.append(b)
+                limit.append(section.makeup_torque)
+                names.append(section.name or f"#{index + 1} ({section.kind.value})")
+            if section.kind is SectionKind.CABLE:
+                seen_cable = True
+            elif seen_cable and cablehead < 0 and a > 0:
+                cablehead = a - 1  # the last cable element, above the first section below the cable
+        return cls(
+            safe_working_load=safe_working_load,
+            section_first=np.asarray(first, dtype=np.int64),
+            section_last=np.asarray(last, dtype=np.int64),
+            section_limit=np.asarray(limit, dtype=float),
+            section_names=tuple(names),
+            cablehead_element=cablehead,
+            element_md=0.5 * (node_md[:-1] + node_md[1:]),
+        )
+
+
+def downhole_node_of(scenario: Scenario, engine: Engine, probe: str = "") -> int:
+    """The node of ``downhole/tension`` on ``engine`` now: ``probe``'s, else the top node of the first
+    tool-like section (tool, jar, accelerator, fish; the twin's default), else the bottom node."""
+    if probe:
+        return int(engine.probe_nodes[probe])
+    for section, nodes in zip(scenario.string, engine.section_nodes().values(), strict=True):
+        if section.kind not in (SectionKind.CABLE, SectionKind.PIPE):
+            return int(nodes.start)
+    return int(np.asarray(engine.node_md).size) - 1
+
+
+#: Result slots of :func:`_watch` (one float array, reused every step).
+_W_MAX_T, _W_MAX_T_E, _W_SECTION, _W_TORQUE, _W_TORQUE_E, _W_CABLE, _W_DOWN = range(7)
+
+
+@numba.njit(cache=True, nogil=True)
+def _watch(tension: np.ndarray, torque: np.ndarray, node: int, share: float, swl: float, first: np.ndarray,
+           last: np.ndarray, limit: np.ndarray, cable_e: int, out: np.ndarray) -> int:
+    """One step's downhole tension and limit check; a bit mask: 1 safe working load, 2 make-up
+    torque, 4 cable compression.
+
+    ``out`` receives the tension at interior node ``node``'s own point (``T_below + s·(T_above −
+    T_below)``, as Engine.point_values), the worst tension and its element, the first section over
+    its make-up torque with the torque and element, and the cablehead tension.
+    """
+    flags = 0
+    if 0 < node <= tension.size - 1:
+        out[_W_DOWN] = tension[node] + share * (tension[node - 1] - tension[node])
+    if swl > 0.0:
+        e_max = 0
+        for e in range(tension.size):
+            if tension[e] > tension[e_max]:
+                e_max = e
+        out[_W_MAX_T] = tension[e_max]
+        out[_W_MAX_T_E] = e_max
+        if tension[e_max] > swl:
+            flags |= 1
+    for k in range(limit.size):
+        worst = first[k]
+        for e in range(first[k], last[k]):
+            if abs(torque[e]) > abs(torque[worst]):
+                worst = e
+        if abs(torque[worst]) > limit[k]:
+            out[_W_SECTION] = k
+            out[_W_TORQUE] = abs(torque[worst])
+            out[_W_TORQUE_E] = worst
+            flags |= 2
+            break
+    if cable_e >= 0:
+        out[_W_CABLE] = tension[cable_e]
+        if tension[cable_e] < 0.0:
+            flags |= 4
+    return flags
+
+
+# --------------------------------------------------------------------------- results
+
+
+@dataclass(eq=False)
+class ForecastResult:
+    """What a forecast predicts (SI, model times absolute; see the module docstring)."""
+
+    start_time: float
+    horizon: float
+    series_step: float
+    time: np.ndarray
+    hookload: np.ndarray
+    downhole_tension: np.ndarray
+    max_downhole_tension: float
+    max_downhole_tension_time: float
+    events: list[Event] = field(default_factory=list)
+    limits: list[LimitPass] = field(default_factory=list)
+    steps: int = 0
+    wall_seconds: float = 0.0
+    end_time: float = 0.0
+    error: str | None = None  # the step diverged: the forecast ends there
+
+    @property
+    def jar_fire_time(self) -> float | None:
+        """Model time of the first jar firing within the horizon, s (None: it does not fire)."""
+        return next((e.time for e in self.events if e.kind == JAR_FIRE), None)
+
+    @property
+    def jar_fire_in(self) -> float:
+        """Seconds from now to the first jar firing; NaN if it does not fire within the horizon."""
+        fire = self.jar_fire_time
+        return math.nan if fire is None else fire - self.start_time
+
+    def event_time(self, kind: str) -> float | None:
+        """Model time of the first event of ``kind`` (``torque_limit``, ``td_tag``, ...), or None."""
+        return next((e.time for e in self.events if e.kind == kind), None)
+
+    def alarm_text(self) -> str:
+        """The ``forecast/alarms`` line: each limit passed with its time from now, ``;``-separated
+        (``none within 30 s`` when nothing is passed); a stall or a diverging step is named too."""
+        parts = [f"{p.code} in {p.time - self.start_time:.2f} s: {p.text}" for p in self.limits]
+        stall = self.event_time("torque_limit")
+        if stall is not None:
+            parts.append(f"TOP-DRIVE STALL in {stall - self.start_time:.2f} s: surface torque reaches its limit")
+        if self.error is not None:
+            parts.append(f"SOLVER DIVERGES in {self.end_time - self.start_time:.2f} s: {self.error}")
+        return "; ".join(parts) if parts else f"none within {self.horizon:g} s"
+
+
+# --------------------------------------------------------------------------- projection
+
+
+def downhole_share(engine: Engine, node: int) -> float:
+    """s_i of ``node`` (Engine.below_share): its tension at its own point, from the elements around it."""
+    return float(np.asarray(engine.below_share)[node])
+
+
+def project(
+    engine: Engine,
+    *,
+    start_time: float,
+    steps: Iterable[tuple[float, float]],
+    command: CommandAt,
+    downhole_node: int,
+    limits: LoadLimits | None = None,
+    series_step: float = SERIES_STEP,
+    horizon: float | None = None,
+    on_step: Callable[[float, float, list[Event]], None] | None = None,
+) -> ForecastResult:
+    """Step ``engine`` (a fork: it is consumed) through ``steps`` = (t_end, dt) under ``command(t_end)``.
+
+    Model time starts at ``start_time`` (the engine's state); points of the series every
+    ``series_step`` (the first at ``start_time``).  ``on_step(t, dt, events)`` is called after each
+    step (the offline verb samples its CSV there).  A diverging step ends the forecast
+    (``error`` says why).
+    """
+    wall = wallclock.perf_counter()
+    share = downhole_share(engine, downhole_node)
+    last_node = int(np.asarray(engine.node_md).size) - 1
+    interior = 0 < downhole_node < last_node
+    limit_codes_done: set[str] = set()
+    passes: list[LimitPass] = []
+    events: list[Event] = list(engine.pop_events())
+    out = np.zeros(7)
+    if limits is None:
+        limits = _NO_LIMITS
+    swl = limits.safe_working_load or 0.0
+    first, last, limit, cable_e = limits.section_first, limits.section_last, limits.section_limit, limits.cablehead_element
+
+    def downhole() -> float:
+        if interior:
+            return float(out[_W_DOWN])
+        return engine.hookload if downhole_node == 0 else engine.bottom_force
+
+    _watch(engine.element_tension, engine.element_torque, downhole_node, share, 0.0, first, last, limit, -1, out)
+    times = [start_time]
+    hook = [engine.hookload]
+    down_now = downhole()
+    down = [down_now]
+    worst, worst_time = down_now, start_time
+    next_point = start_time + series_step
+    slack = 1e-9 * series_step
+    count = 0
+    t = start_time
+    error: str | None = None
+    for t, dt in steps:
+        try:
+            engine.step(dt, command(t))
+        except ConvergenceError as err:
+            error = str(err)
+            break
+        count += 1
+        flags = _watch(engine.element_tension, engine.element_torque, downhole_node, share, swl, first, last, limit,
+                       cable_e, out)
+        value = downhole()
+        if value > worst:
+            worst, worst_time = value, t
+        if flags:
+            _note_limits(flags, out, limits, t, limit_codes_done, passes)
+        new = engine.pop_events() if engine.events else _NO_EVENTS
+        if new:
+            events.extend(new)
+        if t >= next_point - slack:
+            times.append(t)
+            hook.append(engine.hookload)
+            down.append(value)
+            while next_point <= t + slack:
+                next_point += series_step
+        if on_step is not None:
+            on_step(t, dt, new)
+    return ForecastResult(
+        start_time=start_time,
+        horizon=horizon if horizon is not None else t - start_time,
+        series_step=series_step,
+        time=np.asarray(times),
+        hookload=np.asarray(hook),
+        downhole_tension=np.asarray(down),
+        max_downhole_tension=worst,
+        max_downhole_tension_time=worst_time,
+        events=events,
+        limits=passes,
+        steps=count,
+        wall_seconds=wallclock.perf_counter() - wall,
+        end_time=t,
+        error=error,
+    )
+
+
+def _note_limits(flags: int, out: np.ndarray, limits: LoadLimits, t: float, done: set[str],
+                 passes: list[LimitPass]) -> None:
+    """The first pass of each limit (the core's alarm codes and wording)."""
+    md = limits.element_md
+    if flags & 1 and "SAFE WORKING LOAD" not in done:
+        done.add("SAFE WORKING LOAD")
+        e = int(out[_W_MAX_T_E])
+        passes.append(LimitPass(t, "SAFE WORKING LOAD",
+                                f"tension {out[_W_MAX_T]:.0f} N at {md[e]:.1f} m exceeds the safe working load "
+                                f"{limits.safe_working_load:.0f} N"))
+    if flags & 2:
+        k = int(out[_W_SECTION])
+        code = f"MAKE-UP TORQUE {limits.section_names[k]}"
+        if code not in done:
+            done.add(code)
+            e = int(out[_W_TORQUE_E])
+            passes.append(LimitPass(t, code, f"torque {out[_W_TORQUE]:.0f} N·m at {md[e]:.1f} m exceeds the make-up "
+                                             f"torque {limits.section_limit[k]:.0f} N·m of section "
+                                             f"{limits.section_names[k]}"))
+    if flags & 4 and "CABLE COMPRESSION" not in done:
+        done.add("CABLE COMPRESSION")
+        passes.append(LimitPass(t, "CABLE COMPRESSION",
+                                f"cable in compression at the cablehead: tension {out[_W_CABLE]:.0f} N"))
+
+
+#: No limits watched (``project(limits=None)``) and no events (shared, never appended to).
+_NO_LIMITS = LoadLimits(safe_working_load=None, section_first=np.zeros(0, dtype=np.int64),
+                        section_last=np.zeros(0, dtype=np.int64), section_limit=np.zeros(0), section_names=(),
+                        cablehead_element=-1, element_md=np.zeros(0))
+_NO_EVENTS: list[Event] = []
+
+
+def fixed_steps(start_time: float, dt: float, horizon: float) -> list[tuple[float, float]]:
+    """(t_end, dt) of the ``round(horizon/dt)`` fixed steps after ``start_time`` (the live twin's grid)."""
+    count = max(1, round(horizon / dt))
+    return [(start_time + (k + 1) * dt, dt) for k in range(count)]
+
+
+class Forecaster:
+    """The live forecast: a fork of the twin's engine, ``horizon`` s ahead at the twin's ``dt``.
+
+    >>> forecaster = Forecaster(dt=1e-3, horizon=30.0, downhole_node=downhole_node_of(scenario, engine),
+    ...                         limits=LoadLimits.of(scenario, engine, safe_working_load=swl))
+    >>> result = forecaster.run(core.engine.fork(), start_time=core.model_time, command=hold_command(core))
+    """
+
+    def __init__(self, *, dt: float, horizon: float, downhole_node: int, limits: LoadLimits | None = None,
+                 series_step: float = SERIES_STEP) -> None:
+        if not (dt > 0 and horizon > 0 and series_step > 0):
+            msg = "forecaster: dt, horizon and series_step must be positive"
+            raise ValueError(msg)
+        self.dt = float(dt)
+        self.horizon = float(horizon)
+        self.downhole_node = int(downhole_node)
+        self.limits = limits
+        self.series_step = max(1, round(series_step / dt)) * self.dt
+
+    def run(self, engine: Engine, *, start_time: float, command: SurfaceCommand | CommandAt) -> ForecastResult:
+        """Project ``engine`` (a fork, consumed) from model time ``start_time`` under ``command``."""
+        at = _constant(command) if isinstance(command, SurfaceCommand) else command
+        return project(engine, start_time=start_time, steps=fixed_steps(start_time, self.dt, self.horizon),
+                       command=at, downhole_node=self.downhole_node, limits=self.limits,
+                       series_step=self.series_step, horizon=self.horizon)
+
+
+def _constant(command: SurfaceCommand) -> CommandAt:
+    """The same command at every step (``hold``)."""
+
+    def at(_t: float) -> SurfaceCommand:
+        return command
+
+    return at
+
+
+def hold_command(core: TwinCore) -> SurfaceCommand:
+    """``hold`` for the live twin: the command its current inputs give, with speeds held.
+
+    A winch velocity input is held as it is (stale rules applied, as the next step would); a
+    depth counter becomes the surface speed the model has now (it would hold the surface still
+    otherwise); the top-drive speed is held.
+    """
+    now = core.command(core.model_stamp_ns)
+    if now.position is not None:
+        velocity = float(core.snapshot.probe("surface").velocity)
+        return SurfaceCommand(velocity=velocity, rotary_speed=now.rotary_speed)
+    return SurfaceCommand(velocity=now.velocity, rotary_speed=now.rotary_speed)
+
+
+def series_layout_label(step: float) -> str:
+    """The ``layout.dim[0].label`` of a forecast series: ``dt=STEP`` (s; ros.md, docs/ros.md "Forecast")."""
+    return f"dt={step:.9g}"
+
+
+def parse_series_label(label: str) -> float:
+    """The step of a forecast series from its layout label (``dt=0.1`` → 0.1); ValueError otherwise."""
+    name, _, value = label.partition("=")
+    if name != "dt":
+        msg = f"not a forecast series label: {label!r}"
+        raise ValueError(msg)
+    return float(value)
+
+
+def limit_summary(result: ForecastResult) -> list[dict[str, object]]:
+    """The limits passed, as JSON-ready rows (time from the start and absolute)."""
+    return [{"code": p.code, "time_s": p.time, "in_s": p.time - result.start_time, "detail": p.text}
+            for p in result.limits]
+
+
+__all__: Sequence[str] = (
+    "DEFAULT_HORIZON",
+    "DEFAULT_RATE",
+    "ForecastResult",
+    "Forecaster",
+    "LimitPass",
+    "LoadLimits",
+    "fixed_steps",
+    "hold_command",
+    "parse_series_label",
+    "project",
+    "series_layout_label",
+)
