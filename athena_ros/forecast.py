@@ -194,13 +194,14 @@ def planned_surface(scenario: Scenario, plan: Plan, at: float, horizon: float, d
             before = None if surface.velocity is None else tuple(
                 (t, profile_integral(surface.velocity, t)) for t, _ in surface.velocity if 0.0 <= t < at)
             here = profile_integral(surface.velocity, at) if surface.velocity is not None else 0.0
+        beyond = 2.0 * horizon  # a last knot past the end: the plan's speed holds to the horizon and at it
         if p_plan is not None:
             start = profile_value(p_plan, 0.0)
-            knots = [(s, p - start) for s, p in p_plan] + [(horizon, profile_value(p_plan, horizon) - start)]
+            knots = [(s, p - start) for s, p in p_plan] + [(beyond, profile_value(p_plan, beyond) - start)]
         else:
             assert v_plan is not None
-            knots = [(s, profile_integral(v_plan, s)) for s, _ in v_plan] + [(horizon, profile_integral(v_plan, horizon))]
-        after = tuple(sorted({s: here + d for s, d in knots if 0.0 <= s <= horizon}.items()))
+            knots = [(s, profile_integral(v_plan, s)) for s, _ in v_plan] + [(beyond, profile_integral(v_plan, beyond))]
+        after = tuple(sorted({s: here + d for s, d in knots if 0.0 <= s <= beyond}.items()))
         points = [p for p in (before or ((0.0, 0.0),)) if p[0] < at] + [(at, here)]
         points.extend((at + s, p) for s, p in after if s > 0.0)
         return dataclasses.replace(surface, velocity=None, position=tuple(points), rotary_speed=rotary_speed)
