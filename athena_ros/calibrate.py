@@ -233,6 +233,27 @@ def parse_fit(text: str) -> tuple[str, ...]:
     return names
 
 
+def parse_start(text: str | None, names: Sequence[str]) -> dict[str, float]:
+    """``--start NAME=VALUE[,NAME=VALUE]``: starting values (SI) of fitted parameters instead of the scenario's."""
+    if not text:
+        return {}
+    out: dict[str, float] = {}
+    for item in text.split(","):
+        name, sep, value = item.partition("=")
+        name = name.strip()
+        if not sep or name not in names:
+            raise InputError(f"--start {text!r}: expected NAME=VALUE for parameters named in --fit ({', '.join(names)})")
+        try:
+            number = float(value)
+        except ValueError:
+            raise InputError(f"--start {item!r}: {value!r} is not a number (SI)") from None
+        param = PARAMETERS[name]
+        if not (math.isfinite(number) and param.low <= number <= param.high):
+            raise InputError(f"--start {item!r}: {name} must be in [{param.low:g}, {param.high:g}]")
+        out[name] = number
+    return out
+
+
 def parse_window(text: str | None) -> tuple[float, float] | None:
     if text is None:
         return None
@@ -679,6 +700,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--scenario", required=True, help="scenario YAML (its values are the fit's starting point)")
     parser.add_argument("--fit", required=True, help=f"comma-separated parameters: {', '.join(PARAMETERS)}")
     parser.add_argument("--window", help="T0:T1, seconds since the bag's first message (the readings fitted)")
+    parser.add_argument("--start", help="NAME=VALUE[,...]: start the fit there (SI) instead of at the scenario's values")
     parser.add_argument("--out", required=True, help="output folder (athena_ros/outdir.py)")
     parser.add_argument("--sensor", choices=SENSORS, default="offset",
                         help="sensor terms fitted with the model: offset (default), linear (hook load gain too), none")
@@ -693,6 +715,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--max-evaluations", dest="max_evaluations", type=int, default=DEFAULT_MAX_EVALUATIONS,
                         help=f"most replays of the bag (default {DEFAULT_MAX_EVALUATIONS})")
     parser.add_argument("--no-plots", action="store_true", help="skip calibration.png")
+    parser.add_argument("--scheduler", metavar="ADDRESS",
+                        help="evaluate the Jacobian's columns as Dask tasks on the scheduler at ADDRESS "
+                             "(tcp://HOST:8786; docs/ensembles.md); default: one after the other here")
     return parser
 
 
@@ -712,6 +737,10 @@ def run(args: argparse.Namespace, mapper: Mapper = map) -> int:
     source = scenario_path.read_text(encoding="utf-8")
     mode = static_mode(yaml.safe_load(source))
     current_values(scenario, names)  # refuses what the scenario cannot fit, before the bag is read
+    start = parse_start(args.start, names)
+    if start:
+        start_names = tuple(start)
+        scenario = with_values(scenario, start_names, [start[n] for n in start_names], mode)
     bag_path = Path(args.bag)
     if not bag_path.exists():
         raise InputError(f"bag {bag_path}: no such file or directory")
@@ -743,7 +772,12 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     args = build_parser().parse_args(list(sys.argv[1:] if argv is None else argv))
     try:
-        return run(args)
+        if args.scheduler is None:
+            return run(args)
+        from athena_ros.cluster import dask_mapper  # the Dask cluster at --scheduler (athena_ros/cluster.py)
+
+        with dask_mapper(args.scheduler) as mapper:
+            return run(args, mapper)
     except AthenaError as error:
         print_error("athena calibrate", error)
         return error.exit_code

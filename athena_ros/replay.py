@@ -82,6 +82,7 @@ from athena_ros.outdir import writing
 from athena_ros.plottext import literal_text, plot_text
 from athena_ros.run import NS, Sample
 from athena_ros.twin import joint_states, topics
+from athena_ros.twin.calibration import Estimate
 from athena_ros.twin.core import AlarmEvent, InputKind, TwinCore, TwinSettings
 from athena_ros.twin.messages import StringMdWatch, write_sample
 from athena_ros.twin.residuals import Residual
@@ -331,6 +332,8 @@ class ReplayResult:
     residuals: dict[str, Any] = field(default_factory=dict)
     #: Every residual, with ``keep_samples`` (:class:`~athena_ros.twin.residuals.Residual`, stamp order per signal).
     residual_series: list[Residual] = field(default_factory=list)
+    #: Live calibration estimates (``calibration_window`` > 0; athena_ros.twin.calibration), in bag time.
+    estimates: list[Estimate] = field(default_factory=list)
 
     @property
     def time(self) -> np.ndarray:
@@ -519,6 +522,7 @@ class _Run:
         self.end_ns = 0
         self.samples: list[Sample] = []
         self.residual_list: list[Residual] = []
+        self.estimates: list[Estimate] = []
         self.sample_count = 0
         self.alarms: list[AlarmEvent] = []
         self.gaps: list[Gap] = []
@@ -540,6 +544,8 @@ class _Run:
         self.core = TwinCore(self.scenario, self.settings)
         #: string/md again in the output bag when nodes enter or leave (the live node's rule)
         self.md_watch = StringMdWatch(initial=self.core.topology_version)
+        if self.core.calibrator is not None:  # live calibration inline: deterministic, in bag time
+            self.core.calibrator.background = False
         self.core.start(t0)
 
     def input(self, kind: InputKind, m: bags.BagMessage, value: float | None = None,
@@ -621,9 +627,13 @@ class _Run:
                 write_sample(self.writer, s)
         self.alarms.extend(events)
         residuals = core.pop_residuals()
+        estimates = core.pop_estimates()
+        self.estimates.extend(estimates)
         if self.keep:
             self.residual_list.extend(residuals)
         if self.writer is not None:
+            for e in estimates:
+                self.writer.write(topics.FRICTION_ESTIMATE.bag_name, e.stamp_ns, estimate_message(e))
             for r in residuals:
                 self.writer.write(r.topic if r.topic.startswith("/") else "/" + r.topic, r.stamp_ns,
                                   bags.float64(r.value))
@@ -660,7 +670,19 @@ class _Run:
             max_messages_held=held,
             residuals=core.residuals.summary(),
             residual_series=self.residual_list,
+            estimates=self.estimates,
         )
+
+
+def estimate_message(estimate: Estimate) -> Any:
+    """``friction/estimate`` as a rosbags std_msgs/Float64MultiArray: [μ, σ] per factor, two labelled dims."""
+    types = bags.typestore().types
+    dim = types["std_msgs/msg/MultiArrayDimension"]
+    factors, columns = estimate.labels
+    n = len(estimate.values)
+    layout = types["std_msgs/msg/MultiArrayLayout"](dim=[dim(label=factors, size=n, stride=2 * n),
+                                                         dim(label=columns, size=2, stride=2)], data_offset=0)
+    return types[topics.FLOAT64_ARRAY](layout=layout, data=np.array(estimate.data, dtype=np.float64))
 
 
 def _input_value(value: Any, message: bags.BagMessage) -> float:
@@ -778,6 +800,10 @@ def summary_dict(result: ReplayResult, scenario_name: str, *, units: UnitSystem 
         "inputs_rejected": result.rejected,
         "comparisons": [c.as_dict(units) for c in result.comparisons],
         "residuals": result.residuals,
+        "friction_estimates": [{"time_s": (e.stamp_ns - result.t0_ns) / NS,
+                                "window_start_s": (e.window_start_ns - result.t0_ns) / NS,
+                                "names": list(e.names), "values": list(e.values), "sigmas": list(e.sigmas)}
+                               for e in result.estimates],
         "alarms": [{"time_s": (a.stamp_ns - result.t0_ns) / NS, "line": a.line} for a in result.alarms],
         "divergences": result.divergences,
         "gaps": [g.as_dict() for g in result.gaps],

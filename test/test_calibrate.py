@@ -93,10 +93,10 @@ def test_jacobian_columns_go_through_the_mapper(trip_bag: Path) -> None:
 
     fit = calibrate(problem, mapper=recording_map, max_evaluations=12)
     assert calls and all(n == len(names) for n in calls)
-    # started at the truth: stays there (damping 0 at its lower bound), σ finite
+    # started at the truth (μ_d 0.27, 20 N·s/m² of mud drag): stays there, σ finite and positive
     assert fit.value[0] == pytest.approx(MU_D, abs=max(3 * fit.sigma[0], 1e-4))
-    assert 0.0 <= fit.value[1] < 1.0
-    assert np.all(np.isfinite(fit.sigma))
+    assert fit.value[1] == pytest.approx(20.0, abs=max(3 * fit.sigma[1], 0.02))
+    assert np.all(np.isfinite(fit.sigma)) and np.all(fit.sigma > 0)
 
 
 @pytest.mark.parametrize(
@@ -150,3 +150,58 @@ def test_athena_lists_calibrate(capsys: pytest.CaptureFixture[str]) -> None:
         athena(["calibrate", "-h"])
     assert stop.value.code == 0
     assert "--fit" in capsys.readouterr().out
+
+
+def test_live_estimate_converges_within_a_minute(trip_bag: Path, tmp_path: Path) -> None:
+    """Live calibration (twin/calibration.py) in ``athena replay``: the twin starts at μ_d = 0.15 on the
+    trip bag (truth 0.27); with calibration_window 20 s, calibration_period 10 s and calibration_apply,
+    every estimate from the first full window (20 s of bag time) on is within 2 % of 0.27 (the live fit takes
+    each signal's offset, not the hook load's 2 % gain error, which pulls μ_d up by about 1 %), each is applied
+    (a CALIBRATION line on alarms), and friction/estimate is in the output bag."""
+    from athena_ros import bag as bags
+    from athena_ros.replay import replay_to_folder
+    from athena_ros.twin import params
+
+    scenario = load_scenario(_start_scenario(tmp_path))
+    values = {"calibration_window": 20.0, "calibration_period": 10.0, "calibration_apply": True,
+              "publish_rate": 20.0}
+    settings = params.settings_from(values, scenario)
+    out = tmp_path / "replay"
+    out.mkdir()
+    result = replay_to_folder(trip_bag, scenario, settings, out, scenario_name=scenario.name, plot=False)
+    times = [(e.stamp_ns - result.t0_ns) / 1e9 for e in result.estimates]
+    assert times == pytest.approx([20.0, 30.0, 40.0, 50.0, 60.0])
+    for e in result.estimates:
+        assert e.names == ("friction.dynamic",)
+        assert abs(e.values[0] - MU_D) < 0.02 * MU_D, e
+        assert 0 < e.sigmas[0] < 0.01
+    applied = [a.line for a in result.alarms if a.code == "CALIBRATION"]
+    assert len(applied) == len(result.estimates)
+    assert applied[0].startswith("ALARM CALIBRATION: friction.dynamic set to 0.27") and "(was 0.15;" in applied[0]
+    recorded = bags.read_bag(out / "replay", topics=["/friction/estimate"])
+    assert len(recorded) == 5
+    first = recorded[0].value
+    assert [d.label for d in first.layout.dim] == ["friction.dynamic", "value,sigma"]
+    assert list(first.data) == pytest.approx(result.estimates[0].data)
+    alarm_lines = [m.value.data for m in bags.read_bag(out / "replay", topics=["/alarms"])]
+    assert any(line.startswith("ALARM CALIBRATION") for line in alarm_lines)
+    summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+    assert summary["friction_estimates"][-1]["values"][0] == pytest.approx(result.estimates[-1].values[0])
+
+
+def test_calibration_parameters() -> None:
+    """calibration_window / _period / _apply reach TwinSettings.calibration; off by default; ranges refused."""
+    from athena_ros.errors import InputError
+    from athena_ros.twin import params
+    from athena_ros.twin.calibration import CalibrationSettings
+
+    scenario = load_scenario(TRIP)
+    assert params.settings_from({}, scenario).calibration == CalibrationSettings()
+    assert not CalibrationSettings().enabled
+    got = params.settings_from({"calibration_window": 30.0, "calibration_period": 5.0, "calibration_apply": True},
+                               scenario).calibration
+    assert got == CalibrationSettings(window=30.0, period=5.0, apply=True) and got.enabled
+    with pytest.raises(InputError, match="calibration_period"):
+        params.settings_from({"calibration_period": 0.0}, scenario)
+    with pytest.raises(InputError, match="calibration_apply"):
+        params.settings_from({"calibration_apply": "yes"}, scenario)

@@ -80,6 +80,7 @@ for ``alarm_clear_hold`` seconds of model time.
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import math
 import time
@@ -99,6 +100,7 @@ from athena_ros.model.engine import Engine, Event, Snapshot, SurfaceCommand
 from athena_ros.run import NS, Cadence, Run, Sample, StepResult
 from athena_ros.twin import topics
 from athena_ros.twin.depth import DepthAlarms, DepthAlarmSettings, node_caches, payout, topology_changed
+from athena_ros.twin.calibration import CalibrationSettings, Estimate, LiveCalibrator, applicable, friction_with
 from athena_ros.twin.diagnostics import DiagnosticEntry
 from athena_ros.twin.residuals import Residual, ResidualSettings, ResidualTracker
 from athena_ros.twin.topics import TopicSpec
@@ -227,6 +229,8 @@ class TwinSettings:
     depth_alarms: DepthAlarmSettings = field(default_factory=DepthAlarmSettings)
     #: Measured vs predicted: deviation thresholds and hold (:mod:`athena_ros.twin.residuals`).
     residuals: ResidualSettings = field(default_factory=ResidualSettings)
+    #: Live calibration: rolling friction estimate (:mod:`athena_ros.twin.calibration`; window 0 = off).
+    calibration: CalibrationSettings = field(default_factory=CalibrationSettings)
 
     def __post_init__(self) -> None:
         checks = [
@@ -454,6 +458,11 @@ class TwinCore:
         self.startup_step_cost: float | None = None
         #: Measured − predicted hook load and torque, their statistics and the DEVIATION alarms.
         self.residuals = ResidualTracker(settings.residuals)
+        #: Live calibration (twin/calibration.py), None while calibration_window is 0.
+        self.calibrator: LiveCalibrator | None = None
+        if settings.calibration.enabled:
+            self.calibrator = LiveCalibrator(scenario, settings.calibration, make_core=self._trial_core)
+        self._estimates: deque[Estimate] = deque(maxlen=RECENT_EVENTS)
 
     # -- the run
     @property
@@ -494,6 +503,8 @@ class TwinCore:
             self._run.cadence = cadence
         self._settings = settings
         self.residuals.settings = settings.residuals
+        if self.calibrator is not None:
+            self.calibrator.settings = settings.calibration
 
     def _publish_interval(self, settings: TwinSettings) -> float:
         """Model time between samples: a whole number of steps (every ``publish_every``-th step)."""
@@ -594,6 +605,8 @@ class TwinCore:
             if deadline is not None and time.perf_counter() > deadline:
                 break
         self._update_input_levels(clock_ns)
+        if self.calibrator is not None:
+            self._calibrate()
         return AdvanceReport(steps, skipped, clock_ns - self.model_stamp_ns)
 
     def _skip(self, skipped: int, clock_ns: int) -> None:
@@ -696,6 +709,8 @@ class TwinCore:
             if at < self.model_stamp_ns:
                 self.late_inputs += 1
                 at = self.model_stamp_ns
+        if self.calibrator is not None and self._t0_ns is not None:
+            self.calibrator.record(at, kind, number)
         if kind.drives_model:
             self._pending.append(_Pending(at, kind, number, reanchor))
             if len(self._pending) > MAX_PENDING_INPUTS:
@@ -912,6 +927,45 @@ class TwinCore:
         tracker.state(now, hookload=float(snapshot.hookload), torque=float(snapshot.surface_torque))
         for change in tracker.pop_alarms():
             self.set_condition(change.code, change.active, change.text, change.stamp_ns)
+
+    def _calibrate(self) -> None:
+        """Live calibration (twin/calibration.py): checkpoints and refits when due; apply a new estimate
+        when ``calibration_apply`` (logged and recorded as a ``CALIBRATION`` line on ``alarms``)."""
+        calibrator = self.calibrator
+        assert calibrator is not None
+        command = self.command(self.model_stamp_ns)
+        in_force: list[tuple[InputKind, float]] = []
+        if self._axial_mode is InputKind.WINCH_POSITION:
+            counter = self._inputs[InputKind.WINCH_POSITION].value
+            if counter is not None:
+                in_force.append((InputKind.WINCH_POSITION, counter))
+        elif command.velocity is not None:
+            in_force.append((InputKind.WINCH_VELOCITY, command.velocity))
+        if command.rotary_speed is not None:
+            in_force.append((InputKind.TOP_DRIVE_SPEED, command.rotary_speed))
+        calibrator.after_advance(self.model_stamp_ns, self.engine, in_force)
+        for estimate in calibrator.poll():
+            self._estimates.append(estimate)
+            friction = self.scenario.friction
+            if not (self.settings.calibration.apply and applicable(estimate)) or friction is None:
+                continue
+            before = friction.dynamic
+            friction = friction_with(friction, estimate.values[0])
+            self.engine.set_friction(friction)
+            self.scenario = dataclasses.replace(self.scenario, friction=friction)  # a re-initialisation keeps it
+            calibrator.scenario = self.scenario
+            self._append_alarm_event(AlarmEvent(self.model_stamp_ns, "CALIBRATION", True, estimate.line(before)))
+
+    def _trial_core(self, scenario: Scenario, engine: Engine) -> TwinCore:
+        """A twin core on ``engine`` with these settings, without calibration (a live refit's trial run)."""
+        settings = dataclasses.replace(self.settings, calibration=CalibrationSettings(), max_pending=None)
+        return TwinCore(scenario, settings, engine_factory=lambda _scenario: engine)
+
+    def pop_estimates(self) -> list[Estimate]:
+        """Live calibration estimates (``friction/estimate``) since the last call."""
+        out = list(self._estimates)
+        self._estimates.clear()
+        return out
 
     def pop_residuals(self) -> list[Residual]:
         """Residuals (measured − predicted) computed since the last call."""
@@ -1158,6 +1212,8 @@ class TwinCore:
                                        else "convergence problems", svalues))
         entries.append(self._model_diagnostic())
         entries.append(self.residuals.diagnostic())
+        if self.calibrator is not None:
+            entries.append(self.calibrator.diagnostic())
         active = self.active_alarms
         entries.append(
             DiagnosticEntry(

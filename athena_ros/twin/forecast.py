@@ -37,10 +37,12 @@ Assumptions about the surface (the offline verb offers all three; the node uses 
 from __future__ import annotations
 
 import math
+import queue
+import threading
 import time as wallclock
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numba
 import numpy as np
@@ -48,9 +50,11 @@ import numpy as np
 from athena_ros.errors import ConvergenceError
 from athena_ros.model.config import Scenario, SectionKind
 from athena_ros.model.engine import Engine, Event, SurfaceCommand
+from athena_ros.twin import topics
+from athena_ros.twin.topics import TopicSpec
 
 if TYPE_CHECKING:
-    from athena_ros.twin.core import TwinCore
+    from athena_ros.twin.core import TwinCore, TwinSettings
 
 #: Defaults of the node's ``forecast_rate`` (Hz; 0 = off) and ``forecast_horizon`` (s) parameters.
 DEFAULT_RATE = 1.0
@@ -415,6 +419,118 @@ def hold_command(core: TwinCore) -> SurfaceCommand:
     return SurfaceCommand(velocity=now.velocity, rotary_speed=now.rotary_speed)
 
 
+# --------------------------------------------------------------------------- the live twin's background forecast
+
+
+class ForecastMessages(NamedTuple):
+    """How a transport builds the forecast topics' messages (the node: rclpy; a test: anything)."""
+
+    float64: Callable[[float], Any]
+    string: Callable[[str], Any]
+    series: Callable[[np.ndarray, float], Any]  # values, step (s) → Float64MultiArray with label ``dt=STEP``
+
+
+def forecast_messages(result: ForecastResult, make: ForecastMessages) -> list[tuple[TopicSpec, Any]]:
+    """(topic, message) of one forecast, in publishing order (ros.md "Topics")."""
+    return [
+        (topics.FORECAST_HOOKLOAD, make.series(result.hookload, result.series_step)),
+        (topics.FORECAST_DOWNHOLE_TENSION, make.series(result.downhole_tension, result.series_step)),
+        (topics.FORECAST_DOWNHOLE_TENSION_MAX, make.float64(result.max_downhole_tension)),
+        (topics.FORECAST_JAR_FIRE_IN, make.float64(result.jar_fire_in)),
+        (topics.FORECAST_ALARMS, make.string(result.alarm_text())),
+    ]
+
+
+class LiveForecast:
+    """The node's forecast beside the live loop (``forecast_rate`` > 0, ``forecast_horizon``).
+
+    Every ``1/rate`` s of *model* time, at a tick, :meth:`tick` forks the twin's engine (between two
+    steps, in the executor's thread: ~0.5 ms) and hands the fork with :func:`hold_command` of the
+    current inputs to one worker thread, which runs the :class:`Forecaster` (the kernel is ``nogil``:
+    the live loop keeps stepping meanwhile).  A later tick :meth:`take` s the finished result, with
+    the ROS stamp of the state it started from, for the node to publish.  A forecast still running
+    when the next is due makes that one skipped (counted): the live loop never waits.  Scheduling by
+    model time makes a sim-time run publish one forecast per ``1/rate`` s of its clock.
+    """
+
+    def __init__(self, scenario: Scenario, *, dt: float, rate: float, horizon: float,
+                 safe_working_load: float | None = None) -> None:
+        if not (rate > 0 and horizon > 0):
+            msg = "LiveForecast: rate and horizon must be positive"
+            raise ValueError(msg)
+        self.scenario = scenario
+        self.dt = float(dt)
+        self.period = 1.0 / float(rate)
+        self.horizon = float(horizon)
+        self.safe_working_load = safe_working_load
+        self.started = 0
+        self.completed = 0
+        self.skipped = 0
+        self.last_wall = 0.0  # s of wall time the last forecast took
+        self._next = 0.0  # model time of the next forecast
+        self._busy = False
+        self._result: tuple[int, ForecastResult] | None = None
+        self._lock = threading.Lock()
+        self._jobs: queue.Queue[tuple[int, Engine, float, SurfaceCommand, int] | None] = queue.Queue(maxsize=1)
+        self._thread = threading.Thread(target=self._work, name="athena-forecast", daemon=True)
+        self._thread.start()
+
+    @classmethod
+    def from_params(cls, values: Mapping[str, object], scenario: Scenario, settings: TwinSettings) -> LiveForecast | None:
+        """The node's forecast from its parameters (``forecast_rate``, ``forecast_horizon``); None when off."""
+        rate = float(values.get("forecast_rate", DEFAULT_RATE))  # type: ignore[arg-type]
+        horizon = float(values.get("forecast_horizon", DEFAULT_HORIZON))  # type: ignore[arg-type]
+        if rate <= 0.0:
+            return None
+        return cls(scenario, dt=settings.dt_ns / 1e9, rate=rate, horizon=horizon,
+                   safe_working_load=settings.safe_working_load)
+
+    def tick(self, core: TwinCore) -> bool:
+        """Start a forecast if one is due and none is running; True when one was started."""
+        now = core.model_time
+        if not core.started or now < self._next - 1e-9:
+            return False
+        self._next = now + self.period
+        if self._busy:
+            self.skipped += 1
+            return False
+        engine = core.engine.fork()
+        node = int(getattr(core, "downhole_node", downhole_node_of(self.scenario, engine)))
+        self._busy = True
+        self.started += 1
+        self._jobs.put((core.model_stamp_ns, engine, now, hold_command(core), node))
+        return True
+
+    def take(self) -> tuple[int, ForecastResult] | None:
+        """The forecast finished since the last call: (ROS stamp of its start, result), or None."""
+        with self._lock:
+            done, self._result = self._result, None
+        return done
+
+    def _work(self) -> None:
+        while True:
+            job = self._jobs.get()
+            if job is None:
+                return
+            stamp, engine, start, command, node = job
+            try:
+                limits = LoadLimits.of(self.scenario, engine, safe_working_load=self.safe_working_load)
+                forecaster = Forecaster(dt=self.dt, horizon=self.horizon, downhole_node=node, limits=limits)
+                result = forecaster.run(engine, start_time=start, command=command)
+                with self._lock:
+                    self._result = (stamp, result)
+                    self.completed += 1
+                    self.last_wall = result.wall_seconds
+            finally:
+                self._busy = False
+
+    def close(self, timeout: float = 5.0) -> None:
+        """Stop the worker (after the forecast it is running, if any)."""
+        if self._thread.is_alive():
+            self._jobs.put(None)
+            self._thread.join(timeout)
+
+
 def series_layout_label(step: float) -> str:
     """The ``layout.dim[0].label`` of a forecast series: ``dt=STEP`` (s; ros.md, docs/ros.md "Forecast")."""
     return f"dt={step:.9g}"
@@ -439,10 +555,13 @@ __all__: Sequence[str] = (
     "DEFAULT_HORIZON",
     "DEFAULT_RATE",
     "ForecastResult",
+    "ForecastMessages",
     "Forecaster",
     "LimitPass",
+    "LiveForecast",
     "LoadLimits",
     "fixed_steps",
+    "forecast_messages",
     "hold_command",
     "parse_series_label",
     "project",

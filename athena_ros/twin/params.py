@@ -30,6 +30,8 @@ from athena_ros.errors import InputError
 from athena_ros.model.config import Scenario
 from athena_ros.twin.core import InputLimits, TwinSettings
 from athena_ros.twin.depth import DepthAlarmSettings
+from athena_ros.twin.forecast import DEFAULT_HORIZON as DEFAULT_FORECAST_HORIZON
+from athena_ros.twin.forecast import DEFAULT_RATE as DEFAULT_FORECAST_RATE
 from athena_ros.twin.residuals import ResidualSettings
 
 ParamValue = str | float | bool | int
@@ -143,6 +145,11 @@ PARAMS: tuple[ParamSpec, ...] = (
               high=10000.0, read_only=False,
               description="TOOL NEAR SURFACE alarm while pulling out with the tool's MD within this distance "
                           "of the surface; 0 = off"),
+    ParamSpec(name="forecast_rate", kind=float, default=DEFAULT_FORECAST_RATE, unit="Hz", low=0.0, high=10.0,
+              description="forecasts per second of model time, each a fork of the model projected forecast_horizon "
+                          "ahead under the current inputs held, in a background thread (forecast/*); 0 = off"),
+    ParamSpec(name="forecast_horizon", kind=float, default=DEFAULT_FORECAST_HORIZON, unit="s", low=1.0, high=600.0,
+              description="how far ahead each forecast looks (model time)"),
     ParamSpec(name="foxglove_port", kind=int, default=0, low=0, high=65535,
               description="TCP port of the embedded Foxglove WebSocket server (live view); 0 = off"),
     ParamSpec(name="foxglove_host", kind=str, default="127.0.0.1",

@@ -121,6 +121,17 @@ TORQUE_RESIDUAL = _output("surface/torque/residual", FLOAT64, "N*m", "measured -
 #: Live calibration (athena_ros.twin.calibration): [mu, sigma] per fitted factor, layout labels name them.
 FRICTION_ESTIMATE = _output("friction/estimate", FLOAT64_ARRAY, "",
                             "rolling calibrated friction factor(s) and 1-sigma: [mu, sigma] per factor")
+#: The forecast (athena_ros.twin.forecast): the twin's engine forked and projected under the current inputs held.
+FORECAST_HOOKLOAD = _output("forecast/hookload", FLOAT64_ARRAY, "N",
+                            "predicted hook load over the horizon from now; layout label dt=STEP (s between values)")
+FORECAST_DOWNHOLE_TENSION = _output("forecast/downhole/tension", FLOAT64_ARRAY, "N",
+                                    "predicted downhole tension over the horizon; layout label dt=STEP (s)")
+FORECAST_DOWNHOLE_TENSION_MAX = _output("forecast/downhole/tension/max", FLOAT64, "N",
+                                        "largest downhole tension within the horizon (every step)")
+FORECAST_JAR_FIRE_IN = _output("forecast/jar/fire_in", FLOAT64, "s",
+                               "time until the jar fires under the current motion; NaN if not within the horizon")
+FORECAST_ALARMS = _output("forecast/alarms", STRING, "",
+                          "limits that will be passed within the horizon, and when ('none within H s')")
 DIAGNOSTICS = TopicSpec(
     name="/diagnostics",
     msgtype=DIAGNOSTIC_ARRAY,
@@ -155,7 +166,16 @@ SAMPLE_OUTPUTS: tuple[TopicSpec, ...] = (
 )
 #: Outputs of the measured-vs-predicted comparison and the live calibration (event-driven).
 RESIDUAL_OUTPUTS: tuple[TopicSpec, ...] = (HOOKLOAD_RESIDUAL, TORQUE_RESIDUAL)
-OUTPUTS: tuple[TopicSpec, ...] = SAMPLE_OUTPUTS + (STRING_MD, ALARMS) + RESIDUAL_OUTPUTS + (FRICTION_ESTIMATE,)
+#: The forecast's outputs (``forecast_rate`` > 0), in publishing order.
+FORECAST_OUTPUTS: tuple[TopicSpec, ...] = (
+    FORECAST_HOOKLOAD,
+    FORECAST_DOWNHOLE_TENSION,
+    FORECAST_DOWNHOLE_TENSION_MAX,
+    FORECAST_JAR_FIRE_IN,
+    FORECAST_ALARMS,
+)
+OUTPUTS: tuple[TopicSpec, ...] = (SAMPLE_OUTPUTS + (STRING_MD, ALARMS) + RESIDUAL_OUTPUTS + (FRICTION_ESTIMATE,)
+                                  + FORECAST_OUTPUTS)
 ALL_TOPICS: tuple[TopicSpec, ...] = INPUTS + OUTPUTS + (DIAGNOSTICS,)
 
 BY_NAME: Mapping[str, TopicSpec] = {t.name: t for t in ALL_TOPICS + (CLOCK_TOPIC,)}

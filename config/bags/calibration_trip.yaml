@@ -32,6 +32,8 @@ surface:
                ["44 s", "0 ft/min"], ["60 s", "0 ft/min"]]
   rotation:
     rpm: [["0 s", 0], ["18 s", 0], ["19 s", 60], ["28 s", 60], ["29 s", 0], ["46 s", 0], ["47 s", 60], ["60 s", 60]]
+damping:
+  viscous: "20 N*s/m^2"   # the mud's drag: the string's axial modes (period ~3 s) ring down in a few seconds
 friction:
   dynamic: 0.27
   static_factor: 1.1851851851851851

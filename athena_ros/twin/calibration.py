@@ -1,0 +1,383 @@
+"""Live calibration: a rolling estimate of the well's friction factor (no rclpy).
+
+With ``calibration_window`` W > 0 (s; 0 = off, the default) the twin core
+(:class:`~athena_ros.twin.core.TwinCore`) keeps, every ``calibration_period`` P
+of model time, a *checkpoint*: a copy of the engine's state (``Engine.fork``)
+and the inputs in force then.  Every P, once a checkpoint at least W old exists,
+the friction is refitted over the last window: from the newest checkpoint at
+least W old (so the window spans W to W + P), the recorded inputs are fed
+again to a twin core built on a copy of that state with a trial μ_d
+(:meth:`~athena_ros.model.engine.Engine.set_friction`; μ_s follows μ_d by the
+scenario's ratio μ_s/μ_d), and μ_d is fitted to the window's hook load and
+torque readings by :func:`scipy.optimize.least_squares` — the residuals of
+:mod:`athena_ros.twin.residuals`, each signal scaled by its noise (robust
+estimate from the readings, as ``athena calibrate``: 1.4826·MAD(Δ²m)/√6) and
+less its mean (the sensor's offset, a load cell's tare; a gain error of the hook
+load is not taken out, and pulls μ_d by about its size: 2 % of gain, ~1 % of μ_d on
+the bundled trip).  The 1-σ is from the
+Jacobian and the residual variance, σ² = s²·(JᵀJ)⁻¹ (athena_ros/calibrate.py).
+
+The refit runs in a background thread in the live node (the engine's numba
+kernel releases the GIL) and inline in ``athena replay`` (``background=False``:
+deterministic, the estimate lands at the model time the refit was started).
+One refit at a time; a refit still running when the next is due is not queued
+(the next one takes the newer window).
+
+Each estimate is published on ``friction/estimate`` (Float64MultiArray
+``[μ, σ]`` per fitted factor; layout: dim 0 labelled with the factors' names,
+dim 1 ``value,sigma``).  With ``calibration_apply`` true it is also applied to
+the live model (``Engine.set_friction``; the core's scenario takes it too, so a
+re-initialisation keeps it), logged and recorded as a ``CALIBRATION`` line on
+``alarms`` (so it is in the bag).  An estimate whose σ is not finite or which
+sits on a bound is published but never applied.
+
+Where the window holds no readings, or the model diverged in a trial, there is
+no estimate for that window.  The window's start state carries the friction the
+model had then, so the first part of a window sees a short transient of the old
+factor: a window several times the string's settling time (tens of seconds for a
+trip) keeps it small.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import threading
+from collections import deque
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any, NamedTuple
+
+import numpy as np
+
+from athena_ros import limits
+from athena_ros.errors import InputError
+from athena_ros.model.config import FrictionSpec, Scenario
+from athena_ros.twin.diagnostics import DiagnosticEntry
+
+if TYPE_CHECKING:
+    from athena_ros.model.engine import Engine
+
+NS = 1_000_000_000
+OK, WARN = 0, 1
+#: The factor the live calibration fits (``friction.dynamic``; μ_s follows it).
+FACTORS = ("friction.dynamic",)
+#: Relative forward-difference step of the live fit's Jacobian (as athena calibrate's).
+DIFF_STEP = 1e-2
+#: Most trial replays of one window.
+MAX_EVALUATIONS = 20
+#: 1.4826 · MAD = σ for normal noise; the second difference of white noise has variance 6σ².
+MAD_TO_SIGMA = 1.4826
+
+
+@dataclass(frozen=True, kw_only=True)
+class CalibrationSettings:
+    """``calibration_window`` (s, 0 = off), ``calibration_period`` (s), ``calibration_apply``."""
+
+    window: float = 0.0
+    period: float = 10.0
+    apply: bool = False
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.window) and self.window >= 0):
+            raise InputError(f"calibration settings: window must be ≥ 0 s (got {self.window!r})")
+        if not (math.isfinite(self.period) and self.period > 0):
+            raise InputError(f"calibration settings: period must be > 0 s (got {self.period!r})")
+
+    @property
+    def enabled(self) -> bool:
+        return self.window > 0
+
+
+class Estimate(NamedTuple):
+    """One rolling estimate: at ``stamp_ns`` (the window's end), over [window_start_ns, stamp_ns]."""
+
+    stamp_ns: int
+    window_start_ns: int
+    names: tuple[str, ...]
+    values: tuple[float, ...]
+    sigmas: tuple[float, ...]
+    readings: int
+    evaluations: int
+
+    @property
+    def data(self) -> list[float]:
+        """``[μ, σ]`` per factor (the ``friction/estimate`` message's data)."""
+        out: list[float] = []
+        for v, s in zip(self.values, self.sigmas, strict=True):
+            out += [v, s]
+        return out
+
+    @property
+    def labels(self) -> tuple[str, str]:
+        """The layout labels: dim 0 the factors, dim 1 ``value,sigma``."""
+        return ",".join(self.names), "value,sigma"
+
+    def line(self, before: float) -> str:
+        return (f"friction.dynamic set to {self.values[0]:.4g} ± {self.sigmas[0]:.2g} (was {before:.4g}; fitted to "
+                f"{self.readings} readings over the last {(self.stamp_ns - self.window_start_ns) / NS:.1f} s, "
+                "calibration_apply)")
+
+
+class _Checkpoint(NamedTuple):
+    stamp_ns: int
+    engine: Engine
+    inputs: tuple[tuple[Any, float], ...]  # (InputKind, value) of the motion inputs in force
+
+
+class _Window(NamedTuple):
+    """What one refit needs: the start state and everything received after it, up to ``end_ns``; the
+    readings compared are those after ``compare_from_ns`` (the lead-in before it settles the start state)."""
+
+    start: _Checkpoint
+    end_ns: int
+    inputs: tuple[tuple[int, Any, float], ...]  # (stamp, InputKind, value), arrival order
+    compare_from_ns: int = 0
+
+
+#: Builds the trial twin core of a window: (scenario, engine) → a started-less TwinCore (core.py supplies it).
+CoreFactory = Callable[[Scenario, "Engine"], Any]
+
+
+def noise_level(values: np.ndarray) -> float:
+    if values.size < 5:
+        return math.nan
+    second = np.diff(values, 2)
+    return MAD_TO_SIGMA * float(np.median(np.abs(second - np.median(second)))) / math.sqrt(6.0)
+
+
+def friction_with(friction: FrictionSpec, dynamic: float) -> FrictionSpec:
+    """``friction`` with μ_d = ``dynamic`` and μ_s in the same ratio to it (capped at MAX_FRICTION)."""
+    static = friction.static
+    if static is not None:
+        ratio = static / friction.dynamic if friction.dynamic > 0 else 1.0
+        static = min(max(ratio * dynamic, dynamic), limits.MAX_FRICTION)
+    return dataclasses.replace(friction, dynamic=float(dynamic), static=static)
+
+
+class LiveCalibrator:
+    """The rolling friction estimate of one twin core (module docstring)."""
+
+    def __init__(self, scenario: Scenario, settings: CalibrationSettings, *, make_core: CoreFactory,
+                 background: bool = True) -> None:
+        if scenario.friction is None or scenario.friction.dynamic <= 0:
+            raise InputError("calibration_window > 0 needs a scenario with friction (friction.dynamic > 0)")
+        self.scenario = scenario
+        self.settings = settings
+        self.background = background
+        self._make_core = make_core
+        self._checkpoints: deque[_Checkpoint] = deque()
+        self._inputs: deque[tuple[int, Any, float]] = deque()
+        self._next_checkpoint_ns: int | None = None
+        self._next_refit_ns: int | None = None
+        self._thread: threading.Thread | None = None
+        self._lock = threading.Lock()
+        self._done: list[Estimate] = []
+        self.estimates = 0
+        self.failures = 0
+        self.last: Estimate | None = None
+        self.last_problem = ""
+
+    # -- fed by the core
+    def record(self, stamp_ns: int, kind: Any, value: float) -> None:
+        """An accepted input (motion or measurement) at its effective stamp."""
+        self._inputs.append((int(stamp_ns), kind, float(value)))
+
+    def after_advance(self, stamp_ns: int, engine: Engine, inputs: Sequence[tuple[Any, float]]) -> None:
+        """The model is at ``stamp_ns``: take a checkpoint / start a refit when due (cheap otherwise)."""
+        period = round(self.settings.period * NS)
+        if self._next_checkpoint_ns is None:
+            self._next_checkpoint_ns = stamp_ns
+            self._next_refit_ns = stamp_ns + round(self.settings.window * NS)
+        if stamp_ns >= self._next_checkpoint_ns:
+            fork = getattr(engine, "fork", None)
+            copy = fork() if fork is not None else _deepcopy(engine)
+            self._checkpoints.append(_Checkpoint(stamp_ns, copy, tuple(inputs)))
+            self._next_checkpoint_ns = stamp_ns + period
+        assert self._next_refit_ns is not None
+        if stamp_ns >= self._next_refit_ns and not self.busy:
+            self._next_refit_ns = stamp_ns + period
+            window = self._window(stamp_ns)
+            if window is not None:
+                self._start(window)
+        self._forget(stamp_ns)
+
+    @property
+    def busy(self) -> bool:
+        return self._thread is not None and self._thread.is_alive()
+
+    def poll(self) -> list[Estimate]:
+        """Estimates finished since the last call."""
+        with self._lock:
+            out, self._done = self._done, []
+        return out
+
+    def wait(self, timeout: float | None = None) -> None:
+        """Wait for a running background refit (tests, shutdown)."""
+        if self._thread is not None:
+            self._thread.join(timeout)
+
+    def diagnostic(self) -> DiagnosticEntry:
+        """``athena_twin: calibration``: the last estimate; WARN after a failed refit until the next estimate."""
+        last = self.last
+        values = {"window_s": f"{self.settings.window:g}", "period_s": f"{self.settings.period:g}",
+                  "apply": str(self.settings.apply).lower(), "estimates": str(self.estimates),
+                  "failed_refits": str(self.failures), "running": str(self.busy).lower()}
+        if last is None:
+            message = self.last_problem or "waiting for the first full window"
+            level = WARN if self.last_problem else OK
+        else:
+            values.update({"friction.dynamic": f"{last.values[0]:.6g}", "friction.dynamic_sigma": f"{last.sigmas[0]:.3g}",
+                           "last_estimate_s": f"{last.stamp_ns / NS:.6f}", "readings": str(last.readings)})
+            message = f"friction.dynamic {last.values[0]:.4g} ± {last.sigmas[0]:.2g}"
+            level = OK
+        if self.last_problem:
+            values["last_problem"] = self.last_problem
+        return DiagnosticEntry(level, "athena_twin: calibration", message, values)
+
+    # -- the window
+    def _window(self, end_ns: int) -> _Window | None:
+        """Readings of the last ``window`` s; the trial starts at the newest checkpoint at least a lead-in
+        (``period``) before them, or at the first checkpoint (which has no history to forget)."""
+        compare_from = end_ns - round(self.settings.window * NS)
+        lead_in = compare_from - round(self.settings.period * NS)
+        if not self._checkpoints or self._checkpoints[0].stamp_ns > compare_from:
+            return None
+        start = self._checkpoints[0]
+        for checkpoint in self._checkpoints:
+            if checkpoint.stamp_ns <= lead_in:
+                start = checkpoint
+        inputs = tuple(item for item in self._inputs if start.stamp_ns <= item[0] <= end_ns)
+        return _Window(start, end_ns, inputs, compare_from)
+
+    def _forget(self, stamp_ns: int) -> None:
+        """Drop checkpoints and inputs older than any future window can start (bounded memory)."""
+        keep_from = stamp_ns - round((self.settings.window + 3 * self.settings.period) * NS)
+        while len(self._checkpoints) > 1 and self._checkpoints[1].stamp_ns <= keep_from:
+            self._checkpoints.popleft()
+        first = self._checkpoints[0].stamp_ns if self._checkpoints else stamp_ns
+        while self._inputs and self._inputs[0][0] < first:
+            self._inputs.popleft()
+
+    def _start(self, window: _Window) -> None:
+        if not self.background:
+            self._refit(window)
+            return
+        self._thread = threading.Thread(target=self._refit, args=(window,), name="athena-calibration", daemon=True)
+        self._thread.start()
+
+    def _refit(self, window: _Window) -> None:
+        try:
+            estimate = fit_window(self.scenario, window, self._make_core)
+        except Exception as err:
+            self.failures += 1
+            self.last_problem = f"{type(err).__name__}: {err}"
+            return
+        if estimate is None:
+            self.failures += 1
+            self.last_problem = "no readings in the window"
+            return
+        with self._lock:
+            self._done.append(estimate)
+            self.estimates += 1
+            self.last = estimate
+            self.last_problem = ""
+
+
+def _deepcopy(engine: Engine) -> Engine:
+    import copy
+
+    return copy.deepcopy(engine)
+
+
+def _predict(scenario: Scenario, window: _Window, dynamic: float,
+             make_core: CoreFactory) -> dict[str, dict[int, tuple[float, float]]]:
+    """Replay the window on a copy of its start state with μ_d = ``dynamic``: {signal: {stamp: (measured, predicted)}}."""
+    assert scenario.friction is not None
+    fork = getattr(window.start.engine, "fork", None)
+    engine = fork() if fork is not None else _deepcopy(window.start.engine)
+    engine.set_friction(friction_with(scenario.friction, dynamic))
+    core = make_core(scenario, engine)
+    core.start(window.start.stamp_ns)
+    for kind, value in window.start.inputs:
+        core.receive(kind, value, window.start.stamp_ns)
+    out: dict[str, dict[int, tuple[float, float]]] = {"hookload": {}, "torque": {}}
+    for stamp, kind, value in window.inputs:
+        core.advance_to(stamp, skip=False)
+        core.receive(kind, value, stamp)
+        for r in core.pop_residuals():
+            out[r.signal][r.stamp_ns] = (r.measured, r.predicted)
+        core.pop_samples()
+        core.pop_alarms()
+    core.advance_to(window.end_ns, skip=False)
+    for r in core.pop_residuals():
+        out[r.signal][r.stamp_ns] = (r.measured, r.predicted)
+    return out
+
+
+def fit_window(scenario: Scenario, window: _Window, make_core: CoreFactory) -> Estimate | None:
+    """Fit μ_d over one window (module docstring); None without readings."""
+    from scipy.optimize import least_squares
+
+    assert scenario.friction is not None
+    first = _predict(scenario, window, scenario.friction.dynamic, make_core)
+    keys = {signal: [k for k in sorted(found) if k > window.compare_from_ns] for signal, found in first.items()}
+    keys = {signal: stamps for signal, stamps in keys.items() if len(stamps) >= 5}
+    if not keys:
+        return None
+    measured = {s: np.array([first[s][k][0] for k in keys[s]]) for s in keys}
+    noise = {}
+    for s, m in measured.items():
+        level = noise_level(m)
+        noise[s] = level if math.isfinite(level) and level > 0 else max(float(np.std(m)), 1.0)
+    evaluations = 0
+
+    def residual(theta: np.ndarray) -> np.ndarray:
+        nonlocal evaluations
+        evaluations += 1
+        found = _predict(scenario, window, float(theta[0]), make_core)
+        parts = []
+        for s in keys:
+            p = np.array([found[s].get(k, (math.nan, math.nan))[1] for k in keys[s]])
+            r = measured[s] - p
+            parts.append((r - np.mean(r)) / noise[s])  # less the sensor's offset
+        vector = np.concatenate(parts)
+        if not np.all(np.isfinite(vector)):
+            raise ArithmeticError("a trial replay gave no prediction for some readings (diverged?)")
+        return vector
+
+    cache: dict[bytes, np.ndarray] = {}
+
+    def fun(theta: np.ndarray) -> np.ndarray:
+        key = np.asarray(theta, dtype=float).tobytes()
+        if key not in cache:
+            cache[key] = residual(np.asarray(theta, dtype=float))
+        return cache[key]
+
+    ratio = scenario.friction.static / scenario.friction.dynamic if scenario.friction.static else 1.0
+    high = limits.MAX_FRICTION / max(ratio, 1.0)
+
+    def jac(theta: np.ndarray) -> np.ndarray:
+        f0 = fun(theta)
+        h = DIFF_STEP * max(abs(float(theta[0])), 0.01)
+        h = -h if theta[0] + h > high else h
+        return ((fun(theta + h) - f0) / h).reshape(-1, 1)
+
+    theta0 = np.array([min(scenario.friction.dynamic, high)])
+    result = least_squares(fun, theta0, jac=jac, bounds=([0.0], [high]), x_scale="jac", method="trf",
+                           xtol=1e-6, ftol=1e-8, max_nfev=MAX_EVALUATIONS)
+    theta = np.asarray(result.x, dtype=float)
+    f = fun(theta)
+    J = jac(theta)
+    dof = max(1, f.size - 1 - len(keys))
+    s2 = float(f @ f) / dof
+    jtj = float((J.T @ J)[0, 0])
+    sigma = math.sqrt(s2 / jtj) if jtj > 0 else math.inf
+    return Estimate(stamp_ns=window.end_ns, window_start_ns=window.compare_from_ns, names=FACTORS,
+                    values=(float(theta[0]),), sigmas=(sigma,), readings=int(f.size), evaluations=evaluations)
+
+
+def applicable(estimate: Estimate) -> bool:
+    """Whether an estimate may be applied to the live model (finite σ, inside the bounds)."""
+    value, sigma = estimate.values[0], estimate.sigmas[0]
+    return math.isfinite(sigma) and 0.0 < value < limits.MAX_FRICTION
