@@ -12,6 +12,10 @@ Cases:
   Coulomb friction and stick-slip on (μ_d 0.25, μ_s 0.30), the nonlinear path;
 * ``rotating``: the same string rotating at 100 RPM while tripping (axial and
   torsional solves, combined sliding velocity).
+* ``trip_out``: ``rotating`` timed over two element lengths of travel, so that the
+  string's top element merges (pull-in at the surface, payout.py) in the timed steps;
+* ``trip_in``: the same string tripping *in* at 60 ft/min while rotating (pipe paid in,
+  the top element splits every element length), timed over two element lengths.
 
 The per-step cost should grow linearly with the element count (O(n) per
 iteration); the table's last column shows the cost per element.  Each row is
@@ -79,7 +83,7 @@ def _pickup(elements: int) -> tuple[Scenario, SurfaceCommand]:
     return scenario, SurfaceCommand(velocity=-300 * si.FOOT / si.MINUTE)
 
 
-def _friction(elements: int, *, rpm: float = 0.0) -> tuple[Scenario, SurfaceCommand]:
+def _friction(elements: int, *, rpm: float = 0.0, speed: float = -60 * si.FOOT / si.MINUTE) -> tuple[Scenario, SurfaceCommand]:
     scenario = Scenario(
         name="bench friction",
         well=WellSpec(
@@ -91,12 +95,12 @@ def _friction(elements: int, *, rpm: float = 0.0) -> tuple[Scenario, SurfaceComm
         friction=FrictionSpec(dynamic=0.25, static=0.30),
         initial=InitialState.STEADY,
         surface=SurfaceSpec(
-            velocity=((0.0, -60 * si.FOOT / si.MINUTE),),
+            velocity=((0.0, speed),),
             rotary_speed=((0.0, rpm * 2 * math.pi / si.MINUTE),) if rpm else None,
         ),
     )
     command = SurfaceCommand(
-        velocity=-60 * si.FOOT / si.MINUTE, rotary_speed=rpm * 2 * math.pi / si.MINUTE if rpm else None
+        velocity=speed, rotary_speed=rpm * 2 * math.pi / si.MINUTE if rpm else None
     )
     return scenario, command
 
@@ -105,6 +109,10 @@ CASES = {
     "pickup": _pickup,
     "friction": _friction,
     "rotating": lambda n: _friction(n, rpm=100.0),
+    # ``rotating`` timed over two element lengths of tripping: the merges at the surface count (payout.py)
+    "trip_out": lambda n: _friction(n, rpm=100.0),
+    # tripping in while rotating: pipe paid in at the surface, elements split at the top
+    "trip_in": lambda n: _friction(n, rpm=100.0, speed=60 * si.FOOT / si.MINUTE),
 }
 
 
@@ -287,6 +295,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     for case in cases:
         for n in counts:
             steps = args.steps or max(20, int(1000 * 100 / n))
+            if case.startswith("trip") and not args.steps:  # time two element lengths of payout: the splits count too
+                steps = max(steps, math.ceil(2 * _DEPTH / n / (60 * si.FOOT / si.MINUTE) / 1e-3))
             for fast in (False, True):
                 row = measure(case, n, steps, repeats=args.repeats, fast=fast)
                 rows.append({"case": case, "arithmetic": "fast" if fast else "exact", "steps": steps, **row})

@@ -35,3 +35,7 @@ class BagError(InputError):
 
 class ConvergenceError(AthenaError):
     """The run itself failed: divergence or a non-finite state, with time and place."""
+
+
+class PulledOutError(AthenaError):
+    """The surface pulled the string out of the hole past its top section (model.md §8): the run ends (exit 1)."""

@@ -109,7 +109,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from athena_ros.errors import ConvergenceError
-from athena_ros.model import kernel
+from athena_ros.model import kernel, payout
 from athena_ros.model.config import BottomCondition, FrictionSpec, InitialState, Scenario, SectionKind
 from athena_ros.model.contact import ContactModel, build_contact_model
 from athena_ros.model.elements import (
@@ -275,7 +275,29 @@ class Event:
 
 
 class Engine:
-    """The string model of one scenario, stepped by the caller (``simulate`` or the live twin)."""
+    """The string model of one scenario, stepped by the caller (``simulate`` or the live twin).
+
+    **A string that moves through the surface** (model.md §8, issue 10; :mod:`athena_ros.model.payout`,
+    docs/moving-string.md): ``SurfaceCommand.velocity``/``position`` pays rest length of the top
+    section in (+) or pulls it out (−).  Between splits no matrix changes: node 0 is a material node
+    held by the surface hold and the material above it (the *stub*, < one element) moves with the
+    surface, its weight on the hook and its stretch in the hold target; past one element of payout
+    the stub becomes a new top element (split), pulled half an element out of the hole the top
+    element leaves the mesh (merge), with momentum and the tension field carried over (payout.py).
+    The API that follows the string (all current after every step):
+
+    * :attr:`node_md` (n_nodes,) current MD of every node, m (node 0: the stub's length below the
+      surface, in [−h/2, h)); :attr:`n_nodes`; :attr:`tool_md` (= ``node_md[-1]``);
+      :attr:`length_in_hole` (rest length in the hole = initial + :attr:`payout`, exact);
+    * :attr:`topology_version` (+1 on every split/merge: a caller caching per-node or per-element
+      arrays, e.g. ``section_nodes()`` ranges or breaking loads from ``mesh``, refreshes them then);
+      ``mesh`` is replaced by the mesh of the string now in the hole (``mesh.node_md``: rest length
+      from node 0), ``probe_nodes`` updated in place (named sections, cablehead and bottom follow
+      their material node; ``md`` probes the node nearest their fixed MD);
+    * after every split/merge :meth:`refresh_geometry` is called (the geometry at the nodes' MDs);
+    * pulling out past the top section records the event ``pulled_out`` and raises
+      :class:`~athena_ros.errors.PulledOutError` (exit 1) before the step.
+    """
 
     def __init__(self, scenario: Scenario, *, fast_arithmetic: bool = True) -> None:
         """Set the model of ``scenario`` up at t = 0.
@@ -367,6 +389,8 @@ class Engine:
         self.initial_theta = initial.theta[0].copy()
         self.surface_origin = float(initial.u[0][0])
         self._scalars[kernel.P_U0_BOTTOM] = self.initial_u_bottom
+        # Issue 10: payout and pull-in at the surface, material coordinates (payout.py; must come last).
+        self._spool = payout.Spool(self)
         self._last_dt = scenario.solver.dt
 
     # ------------------------------------------------------------------ set-up
@@ -377,7 +401,34 @@ class Engine:
 
     @property
     def node_md(self) -> FloatArray:
-        return self.mesh.node_md
+        """Current MD of every node, m, shape (n_nodes,): rest MD plus the displacement since (payout.py)."""
+        return self._spool.node_md(self)
+
+    @property
+    def n_nodes(self) -> int:
+        """Nodes in the mesh now (changes as elements split and merge at the surface)."""
+        return self.mesh.n_nodes
+
+    @property
+    def length_in_hole(self) -> float:
+        """Rest length of string in the hole, m: the initial length plus the payout (exact)."""
+        return self._spool.length_in_hole
+
+    @property
+    def payout(self) -> float:
+        """Rest length of the top section paid into the hole since t = 0, m (− pulled out)."""
+        return self._spool.payout
+
+    @property
+    def tool_md(self) -> float:
+        """Current MD of the bottom node, m (``node_md[-1]``)."""
+        nodes, index = self._nodes, self._index
+        return float(self._spool.offset[-1] + nodes[kernel.R_U + index[kernel.I_RING_U], -1])
+
+    @property
+    def topology_version(self) -> int:
+        """Incremented on every split/merge at the surface: a caller caching per-node arrays refreshes them."""
+        return self._spool.version
 
     def set_friction(self, friction: FrictionSpec) -> None:
         """Friction factors from the next step on (live calibration, twin/calibration.py): each node's μ_d
@@ -993,12 +1044,8 @@ class Engine:
         if not (dt > 0.0 and math.isfinite(dt)):
             raise ValueError(f"time step must be positive and finite, got {dt!r}")
         s = self._scalars
-        if command.position is not None:
-            surface_position = self.surface_origin + command.position
-        elif command.velocity is not None:
-            surface_position = float(s[kernel.S_SURF_POS]) + command.velocity * dt
-        else:
-            surface_position = float(s[kernel.S_SURF_POS])
+        # Payout (+) / pull-in (−) of the top section: node 0's hold target (payout.py; may raise PulledOutError).
+        surface_position = self._spool.target(self, dt, command)
         rotary = command.rotary_speed if command.rotary_speed is not None else 0.0
         w = self._weights(dt, float(s[kernel.S_DT1]), float(s[kernel.S_DT2]))
         if self._fast_arithmetic:
@@ -1007,6 +1054,8 @@ class Engine:
             bad = kernel.step(self._nodes, self._pieces, self._index, s, w, dt, surface_position, rotary)
         self._state_view = None
         self._last_dt = dt
+        if not bad:
+            self._spool.after_step(self)  # the stub's weight on the hook; splits and merges (payout.py)
         if s[kernel.S_NEV]:
             self._collect_events()
         if bad:
@@ -1056,6 +1105,10 @@ class Engine:
         i_t = int(np.argmax(element_tension))
         i_q = int(np.argmax(np.abs(element_torque)))
         element_md = mesh.element_md
+        if self._spool.payout != 0.0 or self._spool.version:  # the string moved through the surface
+            current = self.node_md
+            element_md = 0.5 * (current[:-1] + current[1:])
+            self._spool.update_md_probes(self)
         jar_force = 0.0
         jar_pos = 0.0
         jar_state = _JAR_STATES[int(s[kernel.S_JAR_STATE])]
