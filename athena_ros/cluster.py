@@ -35,7 +35,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator
 from typing import TYPE_CHECKING, Any
 
 from athena_ros.errors import InputError
@@ -46,8 +46,9 @@ if TYPE_CHECKING:
 #: Seconds to wait for a scheduler given by address before giving up (bad input, exit 2).
 CONNECT_TIMEOUT_S = 20.0
 
-#: A mapper: ``mapper(function, items)`` → ``[function(item) for item in items]``, in order.
-Mapper = Callable[[Callable[[Any], Any], Sequence[Any]], list[Any]]
+#: A mapper: ``mapper(function, items)`` → ``[function(item) for item in items]``, in order
+#: (what ``athena calibrate`` takes for its Jacobian's columns: calibrate.Mapper).
+Mapper = Callable[[Callable[[Any], Any], Iterable[Any]], list[Any]]
 
 
 def default_workers() -> int:
@@ -66,11 +67,11 @@ def _quiet_logs() -> None:
 
 @contextlib.contextmanager
 def dask_client(*, workers: int | None = None, scheduler: str | None = None,
-                timeout_s: float = CONNECT_TIMEOUT_S) -> Iterator[Client]:
+                timeout_s: float | None = None) -> Iterator[Client]:
     """A connected :class:`distributed.Client`, closed (with its local cluster) at the end.
 
     ``scheduler``: the address of a running scheduler (``tcp://127.0.0.1:8786``), waited for at
-    most ``timeout_s``; otherwise a local cluster of ``workers`` processes (:func:`default_workers`
+    most ``timeout_s`` (default :data:`CONNECT_TIMEOUT_S`); otherwise a local cluster of ``workers`` processes (:func:`default_workers`
     if None).
     """
     try:
@@ -82,7 +83,8 @@ def dask_client(*, workers: int | None = None, scheduler: str | None = None,
     _quiet_logs()
     if scheduler is not None:
         try:
-            client = Client(scheduler, timeout=timeout_s, set_as_default=False)
+            wait = CONNECT_TIMEOUT_S if timeout_s is None else timeout_s
+            client = Client(scheduler, timeout=wait, set_as_default=False)
         except (OSError, TimeoutError, ValueError, TypeError) as error:
             reason = " ".join(str(error).split()) or type(error).__name__
             msg = f"--scheduler {scheduler}: cannot connect to a Dask scheduler there ({reason})"
@@ -117,7 +119,7 @@ def client_mapper(client: Client) -> Mapper:
     :func:`map` would raise it; pending tasks are cancelled first (also on Ctrl-C).
     """
 
-    def mapper(function: Callable[[Any], Any], items: Sequence[Any]) -> list[Any]:
+    def mapper(function: Callable[[Any], Any], items: Iterable[Any]) -> list[Any]:
         futures = client.map(function, list(items), pure=False)
         try:
             return list(client.gather(futures))
@@ -130,7 +132,7 @@ def client_mapper(client: Client) -> Mapper:
 
 @contextlib.contextmanager
 def dask_mapper(scheduler: str | None = None, *, workers: int | None = None,
-                timeout_s: float = CONNECT_TIMEOUT_S) -> Iterator[Mapper]:
+                timeout_s: float | None = None) -> Iterator[Mapper]:
     """A Dask-backed mapper for ``scheduler`` (an address; a local cluster if None), closed at the end.
 
     >>> with dask_mapper("tcp://127.0.0.1:8786") as mapper:   # doctest: +SKIP

@@ -66,7 +66,7 @@ when complete), values in the ``--units`` system (:mod:`athena_ros.units`):
   output interval) are interpolated linearly onto the first member's times up
   to the shortest member's end.
 * ``sensitivity.csv`` and the plots ``envelopes.png`` (P10–P90 band and P50 of
-  the hook load and the tension at each probe) and ``tornado.png``: for the
+  the hook load and the tension at the first five probes that read any) and ``tornado.png``: for the
   hook load's maximum and minimum, the maximum tension along the string and,
   when the string turns, the maximum surface torque, the change across each
   key's range of a least-squares linear fit of that extreme on all varied
@@ -717,7 +717,8 @@ def _write_plots(sweep: Sweep, out: Path, system: UnitSystem,
     force = DISPLAY_UNITS[system][Quantity.FORCE]
     results = [m.result for m in sweep.ok if m.result is not None]
     time = common_time(results)
-    channels = ["hookload", *(f"{p}.tension" for p in results[0].probe_names[:5])]
+    probes = [p for p in results[0].probe_names if any(np.any(r[f"{p}.tension"] != 0.0) for r in results)]
+    channels = ["hookload", *(f"{p}.tension" for p in probes[:5])]  # a free bottom's 0 N says nothing
     fig, axes = plt.subplots(len(channels), 1, figsize=(9, 2.2 * len(channels) + 1), sharex=True,
                              constrained_layout=True, squeeze=False)
     for ax, channel in zip(axes[:, 0], channels, strict=True):

@@ -419,3 +419,54 @@ def test_ctrl_c_cancels_and_leaves_no_output(pickup: Path, tmp_path: Path) -> No
         f"athena sweep: interrupted: pending members cancelled, cluster closed, nothing written to {out}"], text
     assert not out.exists()
     assert not list(tmp_path.glob(".interrupted.*"))
+
+
+# --- athena calibrate --scheduler ------------------------------------------------------------------
+
+
+def test_calibrate_jacobian_on_the_cluster_equals_serial(client: object, tmp_path: Path) -> None:
+    """``athena calibrate --scheduler ADDRESS``: the Jacobian's columns run as tasks on the cluster's
+    workers, and the fit is the serial one bit for bit (each column is a replay, the same arithmetic)."""
+    import json
+    from dataclasses import replace
+
+    from distributed import get_task_stream
+
+    from athena_ros.calibrate import main as calibrate_main
+    from athena_ros.synthetic import MeasurementModel, synthesize_bag
+
+    trip = REPO / "config" / "bags" / "calibration_trip.yaml"
+    truth = load_scenario(trip)  # test_calibrate's trip (μ_d 0.27), its first 20 s: the pickup and a rotation
+    truth = replace(truth, solver=replace(truth.solver, duration=20.0))
+    bag = synthesize_bag(truth, tmp_path / "trip", measurement=MeasurementModel(
+        gain_hookload=1.02, offset_hookload=200.0, noise_hookload=50.0, offset_torque=30.0, noise_torque=10.0,
+        seed=11))
+    text = trip.read_text(encoding="utf-8")
+    assert "dynamic: 0.27" in text
+    start = tmp_path / "start.yaml"
+    start.write_text(text.replace("dynamic: 0.27", "dynamic: 0.2"), encoding="utf-8")
+    args = [str(bag), "--scenario", str(start), "--fit", "friction.dynamic,damping.viscous", "--dt", "0.02",
+            "--max-evaluations", "2", "--no-plots"]  # coarse replays: the same either way is the point
+    assert calibrate_main([*args, "--out", str(tmp_path / "serial")]) == 0
+    address = client.scheduler.address  # type: ignore[attr-defined]
+    with get_task_stream(client) as stream:  # type: ignore[arg-type]
+        assert calibrate_main([*args, "--scheduler", address, "--out", str(tmp_path / "dask")]) == 0
+    ran = [task for task in stream.data if task.get("status") == "OK"]
+    assert len(ran) >= 2 and len(ran) % 2 == 0, ran  # two columns per Jacobian
+    assert {task["worker"] for task in ran} <= set(client.scheduler_info()["workers"])  # type: ignore[attr-defined]
+    serial = json.loads((tmp_path / "serial" / "calibration.json").read_text(encoding="utf-8"))
+    dask = json.loads((tmp_path / "dask" / "calibration.json").read_text(encoding="utf-8"))
+    assert dask["fitted"] == serial["fitted"]
+    assert dask["evaluations"] == serial["evaluations"]
+    assert (tmp_path / "dask" / "calibrated.yaml").read_text() == (tmp_path / "serial" / "calibrated.yaml").read_text()
+
+
+def test_calibrate_unreachable_scheduler_is_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    from athena_ros import calibrate
+
+    monkeypatch.setattr(cluster, "CONNECT_TIMEOUT_S", 2.0)
+    code = calibrate.main([str(tmp_path / "bag"), "--scenario", str(BUNDLED), "--fit", "friction.dynamic",
+                           "--scheduler", "tcp://127.0.0.1:9", "--out", str(tmp_path / "out")])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "--scheduler tcp://127.0.0.1:9: cannot connect" in err, err

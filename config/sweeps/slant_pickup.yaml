@@ -6,8 +6,9 @@
 #   athena sweep config/sweeps/slant_pickup.yaml --vary friction.dynamic=0.15:0.35:9 \
 #       --workers 2 --out runs/slant_pickup_friction --units oilfield
 #
-# Coarse on purpose (100 ft elements, 2 ms steps): a member costs about a
-# second of one core, so the nine members of the grid take a few seconds.
+# Coarse on purpose (100 ft elements, 2 ms steps): a member costs 0.2-0.5 s
+# of one core (docs/ensembles.md "What a member costs"), so the nine members
+# of the grid take seconds; test/test_sweep.py runs it cut to 1.5 s.
 name: Slant-well pickup, friction sweep
 well:
   shape: slant
