@@ -90,7 +90,7 @@ import sys
 import time as wallclock
 import warnings
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -446,7 +446,6 @@ class Sweep:
     address: str = ""
     wall_s: float = 0.0
     submitted: int = 0
-    notes: list[str] = field(default_factory=list)
 
     @property
     def ok(self) -> list[Member]:

@@ -287,6 +287,22 @@ def test_designs_grid_order_and_latin_hypercube_strata() -> None:
                               sweep.design([lhs_a], method="lhs", samples=7, seed=2))
 
 
+def test_varied_columns_are_in_the_units_system() -> None:
+    """members.csv heads a quantity by its key and the --units suffix; the factor is the units module's."""
+    weight = sweep.parse_vary("string[0].cable.weight=0.3 lb/ft:0.34 lb/ft:2")
+    assert weight.dimension is not None and weight.dimension.value == "weight_per_length"  # lb → lbf: the habit
+    name, factor = weight.column(UnitSystem.OILFIELD)
+    assert name == "string[0].cable.weight_lbfpft"
+    assert weight.si(0.3) * factor == pytest.approx(0.3, rel=1e-12)
+    name, factor = weight.column(UnitSystem.SI)
+    assert name == "string[0].cable.weight_Npm" and factor == 1.0
+    speed = sweep.parse_vary("surface.motion.velocity[1][1]=-150 ft/min:-250 ft/min:2")
+    assert speed.column(UnitSystem.SI) == ("surface.motion.velocity[1][1]_mps", 1.0)
+    assert speed.si(-150.0) == pytest.approx(-0.762, rel=1e-12)  # 150 ft/min = 0.762 m/s exactly
+    assert sweep.parse_vary("well.inclination=30 deg:60 deg:2").column(UnitSystem.SI)[0] == "well.inclination_deg"
+    assert sweep.parse_vary("friction.dynamic=0.1:0.2:2").column(UnitSystem.OILFIELD) == ("friction.dynamic", 1.0)
+
+
 def test_member_text_keeps_the_lines_and_whole_numbers(tmp_path: Path) -> None:
     path = tmp_path / "case.yaml"
     path.write_text(BUNDLED.read_text(encoding="utf-8").replace("inclination: 45", "inclination: 45  # deg"))
