@@ -25,8 +25,9 @@ Reported:
   step, and the whole of ``TwinCore.advance_to`` per step (engine + the
   core's own work: inputs, commands, plausibility and load alarms, samples);
   their difference is the twin's overhead per step;
-* tick cost — wall time of one tick callback (advance, publishing and
-  recording the samples and alarm lines), mean and 99th percentile, µs;
+* tick cost — wall time of one tick (advance, publishing and recording the
+  samples and alarm lines), mean and 99th percentile, µs, and the tick
+  thread's CPU time per tick (what a loaded machine does not inflate);
 * overruns — ticks that found the model more than ``max_lag`` behind.
 
 Timing on a shared machine varies with its load: compare runs made one after
@@ -164,6 +165,7 @@ def main(argv: list[str] | None = None) -> int:
         "advance_per_step_us": advance_us,
         "twin_overhead_per_step_us": advance_us - engine_us,
         "tick_cost_mean_us": mean_of("tick_cost_mean_us"),
+        "tick_cpu_mean_us": mean_of("tick_cpu_mean_us"),
         "tick_cost_p99_us": max((float(t["tick_cost_p99_us"]) for t in rows if "tick_cost_p99_us" in t),
                                 default=math.nan),
         "overruns": int(rows[-1]["overruns"]),
@@ -180,8 +182,9 @@ def main(argv: list[str] | None = None) -> int:
           f"{result['cpu_share_proc']:.3f} (/proc)")
     print(f"  step cost          engine {engine_us:.1f} µs + twin {advance_us - engine_us:.1f} µs = "
           f"{advance_us:.1f} µs per model step (whole run: engine {result['step_cost_us']:.1f} µs)")
-    print(f"  tick cost          mean {result['tick_cost_mean_us']:.0f} µs   worst window p99 "
-          f"{result['tick_cost_p99_us']:.0f} µs   overruns {result['overruns']}")
+    print(f"  tick cost          mean {result['tick_cost_mean_us']:.0f} µs wall, "
+          f"{result['tick_cpu_mean_us']:.0f} µs CPU   worst window p99 {result['tick_cost_p99_us']:.0f} µs wall   "
+          f"overruns {result['overruns']}")
     if args.json:
         args.json.write_text(json.dumps(result, indent=2) + "\n")
     return 0

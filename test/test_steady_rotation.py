@@ -73,6 +73,7 @@ def rotating(
         string,
         shape=shape,
         well=well,
+        depth=2.0 * length if velocity > 0.0 else None,  # tripping in: hole below the bit (TD is a contact)
         element_length=length / elements,
         dt=dt,
         duration=DURATION,

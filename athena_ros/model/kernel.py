@@ -182,6 +182,7 @@ R_NSCR = next(_rows)  # scratch of the normal-force pass
 R_MU_D = next(_rows)  # μ_d of each node (friction.intervals; the scalar everywhere without them)
 R_SRATIO = next(_rows)  # μ_s,i / P_MU_S (exactly 1.0 with one factor)
 R_RIGID = next(_rows)  # L_e²·c_e/δ per element at column e (engine._rigid_measure)
+R_GEO_REF = next(_rows)  # u at the last geometry refresh (geometry_update.py, :func:`geometry_due`)
 # factorisations: the factored matrix (lower, diag, upper) and its factors
 FACTOR_ROWS = 6
 F_L, F_D, F_U, F_IB, F_H, F_G = range(FACTOR_ROWS)
@@ -264,12 +265,32 @@ S_HCT_LAST = 60  # fast path: the bottom node's torsional hold term of the facto
 P_RMAX1 = 61  # 1 + the largest contact radius, m (how far a change of u, θ by δ moves v·d·dt: ≤ δ·(1 + r))
 S_EVENTS = 64  # MAX_EVENTS × (code, time, value)
 S_WKEY = S_EVENTS + 3 * MAX_EVENTS  # fast path: the 8 scheme weights of R_SD_* (NaN: none)
-SCALARS = S_WKEY + 8
+# the hole bottom (:func:`hole_bottom`)
+P_TD_U = S_WKEY + 8  # the bottom node's displacement at TD, m (NaN: no hole bottom)
+S_TD_DOWN = S_WKEY + 9  # 1.0 while the bottom node stands on TD (held there through S_BOT_AX)
+S_TD_TIME = S_WKEY + 10  # the step (its end time) whose set-down / lift-off changes S_TD_FLIPS counts
+S_TD_FLIPS = S_WKEY + 11
+S_TD_TAG_T = S_WKEY + 14  # the time of the last set-down
+# the geometry that follows the nodes (:func:`geometry_due`)
+P_GEO_LIMIT = S_WKEY + 12  # m: a refresh is due when a node moved further since the last one (NaN: never)
+S_GEO_DUE = S_WKEY + 13  # 1.0 after a step that left a refresh due
+SCALARS = S_WKEY + 15
 
 # jar states (codes of elements.JarState)
 JAR_NONE, JAR_LATCHED, JAR_FIRING, JAR_OPEN, JAR_CLOSED = 0, 1, 2, 3, 4
 # event codes; a jar event is EV_JAR + its new state
 EV_BIT_STICK, EV_BIT_RELEASE, EV_TORQUE_LIMIT, EV_BOTTOM_RELEASE, EV_SPEED_CONTROL, EV_JAR = 1, 2, 3, 4, 5, 10
+EV_TD_TAG, EV_TD_LIFT_OFF = 6, 7
+#: Set-down / lift-off changes one step's iterations may make (then the state holds until the next step).
+TD_FLIPS = 2
+#: Steps after a set-down in which the node does not lift off: the scheme's history (three steps of
+#: ``forward``) still carries the impact, and a lift-off inside it is the scheme's ringing (measured: forward
+#: lifts the node off the step after it tags and re-tags the next), not the string's (a real rebound takes the
+#: wave's travel time up the string and back, hundreds of steps).
+TD_DWELL_STEPS = 3
+#: m: a free bottom node sets down on TD when it is this far below it (1 µm: the solve's round-off of a
+#: bottom node hanging exactly at TD, ~1e-8 m, does not make a contact; the hold then puts it at TD).
+TD_TOLERANCE = 1e-6
 
 
 @numba.njit(cache=True, nogil=True)
@@ -879,6 +900,61 @@ def solve_systems(nodes: FloatArray, u_next: FloatArray, th_next: FloatArray, ro
 
 
 @numba.njit(cache=True, nogil=True)
+def hole_bottom(s: FloatArray, u_bottom: float, t: float) -> bool:
+    """The hole bottom (TD) as a compression-only contact of the bottom node (model.md §8); True if it changed.
+
+    Called once per iteration of both steps with the iterate's bottom displacement.
+    Not on TD, not otherwise held (``S_BOT_AX`` NaN) and below TD (``u_n > P_TD_U`` + :data:`TD_TOLERANCE`):
+    the node sets down, held at TD by the bottom hold spring (``S_BOT_AX = P_TD_U``,
+    the same hold as a stuck bottom: K_hold on the diagonal, so it penetrates by
+    reaction/K_hold, round-off), event ``EV_TD_TAG``.  On TD, when the hold would
+    pull the node down (``K_hold·(P_TD_U − u_n) > 0``: the string lifts it) it lifts
+    off (``S_BOT_AX`` NaN again), event ``EV_TD_LIFT_OFF``.  The reaction is the
+    bottom force ``S_BOT_F`` (:func:`bottom_loads`, ≤ 0: the bottom pushes up), the
+    bottom probe's tension.  No lift-off in the :data:`TD_DWELL_STEPS` steps after a
+    set-down.  Axial only (no torque from the bottom).  An active set
+    can cycle inside one step's iterations when friction changes with the hold; after
+    :data:`TD_FLIPS` changes in one step the contact keeps its state to the end of
+    that step and the next step decides again.
+    """
+    if math.isnan(s[P_TD_U]):
+        return False
+    if s[S_TD_TIME] != t:
+        s[S_TD_TIME] = t
+        s[S_TD_FLIPS] = 0.0
+    if s[S_TD_FLIPS] >= TD_FLIPS:
+        return False
+    if s[S_TD_DOWN] != 0.0:
+        dwell = t - s[S_TD_TAG_T] <= (TD_DWELL_STEPS + 0.5) * s[S_DT1]
+        if not dwell and s[P_HOLD_AX] * (s[P_TD_U] - u_bottom) > 0.0:
+            s[S_TD_DOWN] = 0.0
+            s[S_BOT_AX] = math.nan
+            s[S_TD_FLIPS] += 1.0
+            _event(s, EV_TD_LIFT_OFF, t, 0.0)
+            return True
+        return False
+    if math.isnan(s[S_BOT_AX]) and u_bottom > s[P_TD_U] + TD_TOLERANCE:
+        s[S_TD_DOWN] = 1.0
+        s[S_BOT_AX] = s[P_TD_U]
+        s[S_TD_TAG_T] = t
+        s[S_TD_FLIPS] += 1.0
+        _event(s, EV_TD_TAG, t, 0.0)
+        return True
+    return False
+
+
+@numba.njit(cache=True, nogil=True, fastmath={"reassoc", "nsz"})  # a max reduction: vectorised
+def geometry_due(nodes: FloatArray, s: FloatArray, u: FloatArray) -> None:
+    """``S_GEO_DUE = max_i |u_i − u_ref,i| > P_GEO_LIMIT``: some node has moved far enough since the last
+    geometry refresh for the engine to refresh it (geometry_update.py "The refresh rule"); one pass, no branch."""
+    ref = nodes[R_GEO_REF]
+    moved = 0.0
+    for i in range(u.size):
+        moved = max(moved, abs(u[i] - ref[i]))
+    s[S_GEO_DUE] = 1.0 if moved > s[P_GEO_LIMIT] else 0.0
+
+
+@numba.njit(cache=True, nogil=True)
 def iterate(nodes: FloatArray, pieces: FloatArray, index: IntArray, s: FloatArray, w: FloatArray,
             dt: float, t: float, surface_position: float, bit_damping: float) -> tuple[int, int, int, int]:
     """The fixed-point and mode iteration of one step; returns (iterations, converged, u row, θ row).
@@ -962,7 +1038,7 @@ def iterate(nodes: FloatArray, pieces: FloatArray, index: IntArray, s: FloatArra
             s[S_TD_SIGN] = 1.0 if torque[0] > 0 else -1.0
             changed = True
             _event(s, EV_TORQUE_LIMIT, t, limit)
-        if s[P_STUCK_UNTIL] != 0.0 and not math.isnan(s[S_BOT_AX]):
+        if s[P_STUCK_UNTIL] != 0.0 and not math.isnan(s[S_BOT_AX]) and s[S_TD_DOWN] == 0.0:
             reaction = s[P_HOLD_AX] * (s[S_BOT_AX] - u[n])
             if abs(reaction) > s[P_RELEASE]:
                 s[S_BOT_AX] = math.nan
@@ -970,6 +1046,8 @@ def iterate(nodes: FloatArray, pieces: FloatArray, index: IntArray, s: FloatArra
                     s[S_BOT_ANG] = math.nan
                 changed = True
                 _event(s, EV_BOTTOM_RELEASE, t, abs(reaction))
+        if hole_bottom(s, u[n], t):
+            changed = True
         if friction:
             if stick_slip(nodes, s, u, theta, u1, th1, dt, sliding):
                 changed = True
@@ -1140,6 +1218,7 @@ def step(nodes: FloatArray, pieces: FloatArray, index: IntArray, s: FloatArray, 
     theta = nodes[R_T + cur_t]
     after_step(nodes, s, u, theta, u1, th1, dt, t, surface_position, rotary_command)
     bottom_loads(nodes, s, u, theta, w[4], bit_damping)
+    geometry_due(nodes, s, u)
 
     _commit(index, s, cur_u, cur_t, t, dt, surface_position)
     return 0
@@ -1726,7 +1805,7 @@ def iterate_fast(nodes: FloatArray, slots: FloatArray, extra: FloatArray, index:
             s[S_TD_SIGN] = 1.0 if torque[0] > 0 else -1.0
             changed = True
             _event(s, EV_TORQUE_LIMIT, t, limit)
-        if s[P_STUCK_UNTIL] != 0.0 and not math.isnan(s[S_BOT_AX]):
+        if s[P_STUCK_UNTIL] != 0.0 and not math.isnan(s[S_BOT_AX]) and s[S_TD_DOWN] == 0.0:
             reaction = s[P_HOLD_AX] * (s[S_BOT_AX] - u[n1 - 1])
             if abs(reaction) > s[P_RELEASE]:
                 s[S_BOT_AX] = math.nan
@@ -1734,6 +1813,8 @@ def iterate_fast(nodes: FloatArray, slots: FloatArray, extra: FloatArray, index:
                     s[S_BOT_ANG] = math.nan
                 changed = True
                 _event(s, EV_BOTTOM_RELEASE, t, abs(reaction))
+        if hole_bottom(s, u[n1 - 1], t):
+            changed = True
         if friction and (any_old or reversals > 0.0):
             for i in range(n1):
                 sliding[i] = 1.0 - stuck[i]
@@ -1856,6 +1937,7 @@ def step_fast(nodes: FloatArray, slots: FloatArray, extra: FloatArray, index: In
         s[S_DIRTY] = 1.0
     nodes[R_HV_T, last] = hv_t_last
     bottom_loads(nodes, s, u, theta, w[4], bit_damping)
+    geometry_due(nodes, s, u)
     _commit(index, s, cur_u, cur_t, t, dt, surface_position)
     return 0
 

@@ -519,3 +519,62 @@ def broomstick(
         hookload=hookload,
         surface_torque=torque,
     )
+
+
+# --- lock-up depth --------------------------------------------------------------------------------
+
+
+def lockup_depth(
+    scenario: Scenario,
+    *,
+    friction: float | None = None,
+    resolution: float | None = None,
+    points: int = DEFAULT_BROOMSTICK_POINTS,
+) -> float | None:
+    """The shallowest bit depth (m) at which tripping in locks up, or None if the string runs to the end.
+
+    Running a string in (coiled tubing into a horizontal well), the bit at depth d: the string
+    is its lowest d metres from md 0 (the broomstick's string, :func:`bottom_of_string`; the
+    top section paid in at surface), tripping in off bottom (:func:`solve_steady` ``trip_in``,
+    no surface force limit: an injector may snub).  Beyond some depth no steady sliding state
+    exists: in a helically buckled stretch the extra contact ``r_c·F²/(4EI)`` grows faster than
+    the compression F can push through it, the recursion from the bit finds no tension at some
+    node (``SteadyResult.lockup_md``) and the string stops, however hard the surface pushes.
+    That depth is where the dynamic model's tool stops too (test_td_contact.py).
+
+    In a straight horizontal hole the soft-string equation ``dF/ds = μ·(w + c·F²)`` (c = r_c/(8EI)
+    sinusoidal, r_c/(4EI) helical) gives the closed form this converges to at first order in the
+    element length (test_steady_lockup.py: −5.4% at 50 ft, −3.1% at 25 ft elements): ``F = μ·w·s`` up to the sinusoidal load F_s, then
+    ``atan(F/a)`` grows at the rate ``μ·sqrt(w·c)`` (``a = sqrt(w/c)``) and F is unbounded when it
+    reaches π/2: ``L = F_s/(μw) + [atan(F_h/a₁) − atan(F_s/a₁)]/(μ·sqrt(w·c₁)) + [π/2 − atan(F_h/a₂)]/(μ·sqrt(w·c₂))``.
+
+    Found by scanning ``points`` depths evenly to ``min(string length, well depth)`` and bisecting
+    between the last free and the first locked one to ``resolution`` (default a tenth of the
+    element length).  ``friction``: :func:`solve_steady`'s (default the scenario's factors).
+    """
+    total = min(scenario.string_length, scenario.well.depth)
+    step = scenario.solver.element_length / 10.0 if resolution is None else resolution
+    if not (step > 0.0 and math.isfinite(step)):
+        raise InputError(f"lock-up depth resolution must be a positive length; got {resolution} m")
+
+    def locked(depth: float) -> bool:
+        string = scenario.string if depth >= scenario.string_length else bottom_of_string(scenario.string, depth)
+        model = steady_model(replace(scenario, string=string, probes=()))
+        return solve_steady(scenario, Operation.TRIP_IN, friction=friction, model=model).locked_up
+
+    depths = np.linspace(0.0, total, max(int(points), 1) + 1)[1:]
+    free = 0.0
+    for depth in depths:
+        if locked(float(depth)):
+            stuck = float(depth)
+            break
+        free = float(depth)
+    else:
+        return None
+    while stuck - free > step:
+        middle = 0.5 * (free + stuck)
+        if locked(middle):
+            stuck = middle
+        else:
+            free = middle
+    return stuck

@@ -12,10 +12,13 @@ A thin adapter around :class:`~athena_ros.twin.core.TwinCore` (ros.md):
   sensor-data and reliable publishers alike); a publisher that cannot match
   (a QoS the subscription cannot accept, after ``qos_overrides``, or another
   message type) is reported on the input's ``/diagnostics`` status;
-* a steady (wall) timer at ``tick_rate`` → :meth:`TwinCore.advance_to` the
+* a tick thread at ``tick_rate`` (:class:`~athena_ros.twin.realtime.TickLoop`, not an rclpy
+  timer: the executor's per-wake-up cost was larger than the model's work; with wall time the
+  ticks fall on the model's step grid) → :meth:`TwinCore.advance_to` the
   current ROS clock less ``input_delay`` (so a stamped input that arrives up to
   that late still takes effect at its stamp), then the new output samples and
-  alarm lines are published (and recorded);
+  alarm lines are published (and recorded); the executor thread serves the
+  subscriptions, services and diagnostics, one lock keeps the two off the core at once;
 * a 1 Hz wall timer → ``/diagnostics`` (real-time factor, lag, overruns,
   input ages, iterations, CPU share);
 * robustness (docs/ros.md "Robustness"): unknown parameter names, an unreadable
@@ -26,7 +29,9 @@ A thin adapter around :class:`~athena_ros.twin.core.TwinCore` (ros.md):
   transport lost (gaps in the publisher's sequence numbers) are counted;
 * ``record: true`` → every input (as received, at its reception time; a
   JointState keeps its header stamp inside) and every output go to a rosbag2
-  MCAP bag in ``record_dir``, closed cleanly on SIGINT / SIGTERM;
+  MCAP bag in ``record_dir``, closed cleanly on SIGINT / SIGTERM; the bag is
+  written by a recorder thread (:class:`~athena_ros.twin.realtime.BagRecorder`), so its chunk
+  commits never delay a tick; the sample messages are CDR bytes built directly (twin/cdr.py);
 * ``foxglove_port`` > 0 → a Foxglove WebSocket server with every topic
   (:mod:`athena_ros.ros.foxglove_view`);
 * a whole number given for a double parameter (``publish_rate: 50``) is taken
@@ -40,8 +45,11 @@ from __future__ import annotations
 
 import dataclasses
 import datetime
+import functools
+import gc
 import signal
 import sys
+import threading
 import time
 from collections import deque
 from collections.abc import Sequence
@@ -83,11 +91,11 @@ from std_msgs.msg import Float64, Float64MultiArray, MultiArrayDimension, String
 from athena_ros.bag import BagWriter, ScenarioRecord
 from athena_ros.errors import AthenaError, InputError
 from athena_ros.run import NS, Sample
-from athena_ros.twin import joint_states, params, topics
+from athena_ros.twin import cdr, joint_states, params, topics
 from athena_ros.twin.core import ERROR, OK, US, WARN, InputKind, TwinCore, TwinSettings, window_stats
 from athena_ros.twin.diagnostics import DiagnosticEntry
-from athena_ros.twin.forecast import ForecastMessages, LiveForecast, forecast_messages, series_layout_label
 from athena_ros.twin.messages import MessageMaker, StringMdWatch, sample_messages
+from athena_ros.twin.realtime import BagRecorder, TickLoop
 from athena_ros.twin.topics import QosKind, TopicSpec
 
 NODE_NAME = "athena_twin"
@@ -105,6 +113,9 @@ INPUT_DEPTH = topics.QOS[QosKind.SENSOR].depth
 CLOCK_DEPTH = 10
 #: Steps timed at start-up to see whether dt can run in real time.
 STARTUP_STEPS = 20
+#: The interpreter's thread switch interval in the node, s (Python's default 5 ms): the tick thread waits
+#: at most this long for the GIL while the executor or recorder thread runs Python (twin/realtime.py).
+SWITCH_INTERVAL = 5e-4
 
 _PARAM_TYPES = {str: ParameterType.PARAMETER_STRING, float: ParameterType.PARAMETER_DOUBLE,
                 int: ParameterType.PARAMETER_INTEGER, bool: ParameterType.PARAMETER_BOOL}
@@ -148,18 +159,15 @@ def float_array(values: Any) -> Float64MultiArray:
     return msg
 
 
-def series_array(values: Any, step: float) -> Float64MultiArray:
-    """A forecast series: layout label ``dt=STEP`` (s between values; twin/forecast.py series_layout_label)."""
+def estimate_array(estimate: Any) -> Float64MultiArray:
+    """``friction/estimate``: [μ, σ] per factor; dim 0 labelled with the factors, dim 1 ``value,sigma``."""
     msg = Float64MultiArray()
-    n = len(values)
-    msg.layout.dim = [MultiArrayDimension(label=series_layout_label(step), size=n, stride=n)]
-    msg.data = values.tolist() if hasattr(values, "tolist") else list(values)
+    factors, columns = estimate.labels
+    n = len(estimate.values)
+    msg.layout.dim = [MultiArrayDimension(label=factors, size=n, stride=2 * n),
+                      MultiArrayDimension(label=columns, size=2, stride=2)]
+    msg.data = list(estimate.data)
     return msg
-
-
-#: rclpy messages of the forecast topics (:func:`athena_ros.twin.forecast.forecast_messages`).
-FORECAST_MESSAGES = ForecastMessages(float64=lambda x: Float64(data=x), string=lambda text: String(data=text),
-                                     series=series_array)
 
 
 #: rclpy messages for :func:`athena_ros.twin.messages.sample_messages` (bags get rosbags ones).
@@ -168,6 +176,19 @@ RCLPY_MESSAGES = MessageMaker(
     string=lambda text: String(data=text),
     float64_array=float_array,
 )
+#: The same messages as CDR bytes, built directly (twin/cdr.py): what the tick publishes and records.
+CDR_MESSAGES = MessageMaker(float64=cdr.float64, string=cdr.string, float64_array=cdr.float64_array)
+
+
+def _locked(method: Any) -> Any:
+    """Run a callback of the executor thread under the node's lock (the tick thread holds it while it ticks)."""
+
+    @functools.wraps(method)
+    def run(self: TwinNode, *args: Any, **kwargs: Any) -> Any:
+        with self._lock:
+            return method(self, *args, **kwargs)
+
+    return run
 
 
 class TwinNode(Node):
@@ -175,6 +196,10 @@ class TwinNode(Node):
 
     def __init__(self, *, context: Context | None = None, cli_args: Sequence[str] | None = None) -> None:
         super().__init__(NODE_NAME, context=context, cli_args=list(cli_args) if cli_args else None)
+        #: Serialises the tick thread and the executor's callbacks on the core (twin/realtime.py).
+        self._lock = threading.RLock()
+        self._loop: TickLoop | None = None
+        self._recorder: BagRecorder | None = None
         self._retype_overrides()
         self.add_pre_set_parameters_callback(self._retype_changes)
         for spec in params.PARAMS:
@@ -188,8 +213,6 @@ class TwinNode(Node):
         self.scenario = load_scenario(self.scenario_path, live=True)
         self.settings = live_settings(values, self.scenario)
         self.core = TwinCore(self.scenario, self.settings)
-        #: forecast_rate > 0: the background forecast (twin/forecast.py), started and published by the tick.
-        self._forecast = LiveForecast.from_params(values, self.scenario, self.settings)
         self.sim_time = bool(self.get_parameter("use_sim_time").value)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         step_cost = self.core.measure_step_cost(STARTUP_STEPS)
@@ -249,15 +272,19 @@ class TwinNode(Node):
             self.bag.open()
             for topic in topics.ALL_TOPICS:
                 self.bag.add_topic(self._resolved[topic.name], topic.msgtype, topic.qos)
+            self._recorder = BagRecorder(self.bag)  # written from its own thread, off the tick
 
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         tick_rate = float(values["tick_rate"])
-        self._tick_timer = self.create_timer(1.0 / tick_rate, self._tick, clock=self._steady)
+        self._tick_period = 1.0 / tick_rate
+        #: Model steps a tick takes (wall time: ticks fall on the step grid, twin/realtime.py).
+        self._tick_steps = max(1, round(self._tick_period / self.settings.dt))
         self._diag_timer = self.create_timer(DIAGNOSTICS_PERIOD, self._publish_diagnostics, clock=self._steady)
         self._lags: deque[float] = deque(maxlen=10_000)
         self._tick_periods: deque[float] = deque(maxlen=10_000)
         #: Wall time of each tick callback and of its advance_to (s), for the window's cost split.
         self._tick_costs: deque[float] = deque(maxlen=10_000)
+        self._tick_cpu = 0.0  # the tick thread's CPU time in ticks, s (a loaded machine inflates wall times)
         self._advance_wall = 0.0
         self._last_tick_wall: float | None = None
         self._last_clock: int | None = None
@@ -282,7 +309,7 @@ class TwinNode(Node):
         """The ROS clock (ns); None while waiting for the first ``/clock`` in sim time."""
         if self.sim_time:
             return self._clock_ns
-        return int(self.get_clock().now().nanoseconds)
+        return time.time_ns()  # ROS time without sim time is the system clock (rcl's RCL_ROS_TIME): cheaper
 
     def target_ns(self, now: int) -> int:
         """Where the model is advanced to at clock ``now``: ``input_delay`` behind it."""
@@ -380,12 +407,13 @@ class TwinNode(Node):
         return {"wall": time.monotonic(), "cpu": time.process_time(), "model": self.core.model_time,
                 "clock": float(self.now_ns() or 0), "ticks": 0.0, "skipped": float(self.core.skipped_ns),
                 "steps": float(self.core.steps), "step_wall": self.core.step_wall_time,
-                "advance_wall": self._advance_wall}
+                "advance_wall": self._advance_wall, "tick_cpu": self._tick_cpu}
 
     def _on_clock(self, msg: ClockMsg) -> None:
         self._clock_ns = int(msg.clock.sec) * NS + int(msg.clock.nanosec)
         self._clock_wall = time.monotonic()
 
+    @_locked
     def _on_set_parameters(self, changes: list[Parameter]) -> SetParametersResult:
         """Run-time changes: each checked against its range and the rules between them (params.py).
 
@@ -422,11 +450,12 @@ class TwinNode(Node):
         return SetParametersResult(successful=True)
 
     def _publish(self, spec: TopicSpec, msg: Any, stamp_ns: int) -> None:
-        data = serialize_message(msg)
+        """Publish (and record) one message: an rclpy message, or its CDR bytes (:data:`CDR_MESSAGES`)."""
+        data = msg if isinstance(msg, bytes) else serialize_message(msg)
         self._pub[spec.name].publish(data)
         topic = self._resolved[spec.name]
-        if self.bag is not None:
-            self.bag.write_raw(topic, stamp_ns, data)
+        if self._recorder is not None:
+            self._recorder.write_raw(topic, stamp_ns, data)
         if self.view is not None:
             self.view.log(topic, data, stamp_ns)
 
@@ -435,11 +464,12 @@ class TwinNode(Node):
         topic = self._resolved[kind.value]
 
         def on_message(data: bytes, info: Any) -> None:
-            now = self.now_ns()
-            self._count_lost(kind.topic, info, (kind,))
             value = deserialize_message(data, Float64).data
-            self._receive(kind, value, now if self.core.started else None)
-            self._record_input(topic, data, now)
+            with self._lock:
+                now = self.now_ns()
+                self._count_lost(kind.topic, info, (kind,))
+                self._receive(kind, value, now if self.core.started else None)
+                self._record_input(topic, data, now)
 
         return on_message
 
@@ -451,11 +481,12 @@ class TwinNode(Node):
     def _record_input(self, topic: str, data: bytes, now: int | None) -> None:
         """An input as received: into the bag at its reception time, and to the live view."""
         stamp = now if now is not None else 0
-        if self.bag is not None:
-            self.bag.write_raw(topic, stamp, data)
+        if self._recorder is not None:
+            self._recorder.write_raw(topic, stamp, data)
         if self.view is not None:
             self.view.log(topic, data, stamp)
 
+    @_locked
     def _on_joint_state(self, data: bytes, info: Any) -> None:
         """``surface/joint_states``: its inputs at its header stamp (joint_states.effective_stamp)."""
         now = self.now_ns()
@@ -509,6 +540,7 @@ class TwinNode(Node):
 
     def _tick(self) -> None:
         tick_begin = time.perf_counter()
+        cpu_begin = time.thread_time()
         wall = time.monotonic()
         if self._last_tick_wall is not None:
             self._tick_periods.append(wall - self._last_tick_wall)
@@ -542,29 +574,20 @@ class TwinNode(Node):
             self._publish_sample(sample)
         for residual in self.core.pop_residuals():  # measured − predicted (twin/residuals.py)
             self._publish(topics.BY_NAME[residual.topic], Float64(data=residual.value), residual.stamp_ns)
+        for estimate in self.core.pop_estimates():  # live calibration (twin/calibration.py)
+            self._publish(topics.FRICTION_ESTIMATE, estimate_array(estimate), estimate.stamp_ns)
         if self._view_md and self.view is not None:
             self._view_md = False
             self.view.log(self._resolved[topics.STRING_MD.name], serialize_message(float_array(self.core.node_md)),
                           self.core.model_stamp_ns)
         if samples and self.view is not None:
             self.view.time(samples[-1].stamp_ns)
-        if self._forecast is not None:
-            self._forecast_tick()
         self._publish_alarms()
         after = self.now_ns()
         if after is not None:
             self._lags.append(max(0, self.target_ns(after) - self.core.model_stamp_ns) / NS)
         self._tick_costs.append(time.perf_counter() - tick_begin)
-
-    def _forecast_tick(self) -> None:
-        """Start a forecast when one is due (a fork of the engine, now); publish one that has finished."""
-        assert self._forecast is not None
-        self._forecast.tick(self.core)
-        done = self._forecast.take()
-        if done is not None:
-            stamp, result = done  # stamped with the model time it starts from
-            for spec, msg in forecast_messages(result, FORECAST_MESSAGES):
-                self._publish(spec, msg, stamp)
+        self._tick_cpu += time.thread_time() - cpu_begin
 
     def _publish_alarms(self) -> None:
         for event in self.core.pop_alarms():
@@ -597,7 +620,7 @@ class TwinNode(Node):
         if md is not None:
             self._publish(topics.STRING_MD, float_array(md), s.stamp_ns)
             self._view_md = True
-        for spec, msg in sample_messages(s, RCLPY_MESSAGES):
+        for spec, msg in sample_messages(s, CDR_MESSAGES):
             self._publish(spec, msg, s.stamp_ns)
 
     def window_values(self) -> dict[str, float]:
@@ -631,12 +654,14 @@ class TwinNode(Node):
             values["window_advance_cost_us"] = (now["advance_wall"] - w["advance_wall"]) / steps / US
         if costs:
             values["tick_cost_mean_us"] = sum(costs) / len(costs) / US
+            values["tick_cpu_mean_us"] = (now["tick_cpu"] - w["tick_cpu"]) / len(costs) / US
             values["tick_cost_p99_us"] = costs[min(len(costs) - 1, int(0.99 * len(costs)))] / US
         values.update(window_stats(lags))
         if periods:
             values["tick_period_p99_s"] = float(sorted(periods)[min(len(periods) - 1, int(0.99 * len(periods)))])
         return values
 
+    @_locked
     def _publish_diagnostics(self) -> None:
         now = self.now_ns()
         if now is None or not self.core.started:
@@ -720,14 +745,42 @@ class TwinNode(Node):
             values=[KeyValue(key=k, value=v) for k, v in e.values.items()],
         )
 
+    # -- the tick thread (twin/realtime.py)
+    def start_ticking(self) -> None:
+        """Start the tick thread (idempotent); :meth:`close` stops it."""
+        if self._loop is None:
+            self._loop = TickLoop(self._tick, self._tick_delay, self._lock)
+            self._loop.start()
+
+    def _tick_delay(self) -> float:
+        """Seconds until the next tick: at ``tick_rate``, and with wall time on the model's step grid.
+
+        Wall time: when the clock less ``input_delay`` reaches the end of the step that completes this
+        tick's :attr:`_tick_steps` steps (never more than a tick period away, 0 when the model is behind).
+        Sim time (and before the start): a tick period after the last tick began.
+        """
+        if self.sim_time or not self.core.started or self._last_tick_wall is None:
+            last = self._last_tick_wall
+            return self._tick_period if last is None else self._tick_period - (time.monotonic() - last)
+        due = self.core.model_stamp_ns + self._tick_steps * self.settings.dt_ns
+        ahead = (due - self.target_ns(time.time_ns())) / NS
+        return min(max(ahead, 0.0), self._tick_period)
+
+    def check_threads(self) -> None:
+        """Raise an error that stopped the tick or the recorder thread (in the main loop's thread)."""
+        if self._loop is not None and self._loop.error is not None:
+            raise self._loop.error
+        if self._recorder is not None:
+            self._recorder.check()
+
     def close(self) -> None:
-        """Stop the live view and finish the bag (idempotent)."""
-        if self._forecast is not None:
-            self._forecast.close()
+        """Stop the tick thread and the live view and finish the bag (idempotent)."""
+        if self._loop is not None:
+            self._loop.stop()
         if self.view is not None:
             self.view.close()
-        if self.bag is not None and self.bag.is_open:
-            self.bag.close()
+        if self._recorder is not None and self.bag is not None and self.bag.is_open:
+            self._recorder.close()
             self.get_logger().info(f"bag closed: {self.bag_path} ({self.bag.message_count} messages)")
 
 
@@ -864,8 +917,16 @@ def main(argv: Sequence[str] | None = None) -> int:
             return 2
         executor = SingleThreadedExecutor(context=context)
         executor.add_node(node)
+        # what start-up made lives for the whole run: out of the collector's sight, so that its full
+        # collections (tens of ms over rclpy, numpy, numba) do not stall ticks; a short switch interval
+        # hands the GIL to the tick thread soon (SWITCH_INTERVAL)
+        gc.collect()
+        gc.freeze()
+        sys.setswitchinterval(SWITCH_INTERVAL)
+        node.start_ticking()
         while stop.signal is None and context.ok():
             executor.spin_once(timeout_sec=0.05)
+            node.check_threads()
         return 0
     except AthenaError as err:
         print(f"athena_twin: error: {err}", file=sys.stderr)

@@ -98,9 +98,9 @@ from athena_ros.model import si
 from athena_ros.model.config import Scenario, SectionKind
 from athena_ros.model.engine import Engine, Event, Snapshot, SurfaceCommand
 from athena_ros.run import NS, Cadence, Run, Sample, StepResult
-from athena_ros.twin import topics
-from athena_ros.twin.depth import DepthAlarms, DepthAlarmSettings, node_caches, payout, topology_changed
+from athena_ros.twin import fastcheck, topics
 from athena_ros.twin.calibration import CalibrationSettings, Estimate, LiveCalibrator, applicable, friction_with
+from athena_ros.twin.depth import DepthAlarms, DepthAlarmSettings, node_caches, payout, topology_changed
 from athena_ros.twin.diagnostics import DiagnosticEntry
 from athena_ros.twin.residuals import Residual, ResidualSettings, ResidualTracker
 from athena_ros.twin.topics import TopicSpec
@@ -442,6 +442,10 @@ class TwinCore:
         self._element_md = 0.5 * (self.node_md[:-1] + self.node_md[1:])
         self.breaking_load = element_breaking_load(self.engine)
         self._inverse_breaking = 1.0 / self.breaking_load
+        self._screen_setup()
+        #: The last :meth:`command` and the ROS times (ns) it holds for (see there).
+        self._command: SurfaceCommand | None = None
+        self._command_span = (0, -1)
         #: Recent engine events (jar fire, bit stick, ...), oldest dropped.
         self.recent_events: deque[Event] = deque(maxlen=RECENT_EVENTS)
         # statistics
@@ -489,6 +493,7 @@ class TwinCore:
         self._element_md = caches.element_md
         self.breaking_load = element_breaking_load(self.engine)
         self._inverse_breaking = 1.0 / self.breaking_load
+        self._screen_setup()
 
     @property
     def settings(self) -> TwinSettings:
@@ -502,6 +507,7 @@ class TwinCore:
             cadence.due(self.model_time, self._dt)  # the next output after the current state
             self._run.cadence = cadence
         self._settings = settings
+        self._command = None  # input_timeout may have changed
         self.residuals.settings = settings.residuals
         if self.calibrator is not None:
             self.calibrator.settings = settings.calibration
@@ -804,6 +810,7 @@ class TwinCore:
                 continue
             kind, value = item.kind, item.value
             entry = self._inputs[kind]
+            self._command = None
             if kind in (InputKind.WINCH_VELOCITY, InputKind.WINCH_POSITION) and kind is not self._axial_mode:
                 self._switch_axial_mode(kind, value)
             elif item.reanchor and kind is InputKind.WINCH_POSITION and entry.value is not None:
@@ -829,7 +836,18 @@ class TwinCore:
         return age is not None and age > round(self.settings.input_timeout * NS)
 
     def command(self, at_ns: int) -> SurfaceCommand:
-        """The :class:`SurfaceCommand` for a step starting at ROS time ``at_ns`` (stale rules applied)."""
+        """The :class:`SurfaceCommand` for a step starting at ROS time ``at_ns`` (stale rules applied).
+
+        Kept between steps (it is asked for at every step, 1 kHz): the command depends only on the
+        applied inputs, the axial mode, the depth-counter offset and, for the winch velocity, on
+        whether it is stale at ``at_ns``.  So it holds for the span of ``at_ns`` on the same side of the
+        velocity's stale time, until one of those changes; whatever changes them (:meth:`_apply_pending`,
+        a re-initialisation, new settings) sets ``self._command = None``.
+        """
+        cached = self._command
+        if cached is not None and self._command_span[0] <= at_ns <= self._command_span[1]:
+            return cached
+        span = (-(2**63), 2**63 - 1)
         velocity: float | None = None
         position: float | None = None
         if self._axial_mode is InputKind.WINCH_POSITION:
@@ -839,9 +857,16 @@ class TwinCore:
         else:
             v = self._inputs[InputKind.WINCH_VELOCITY].value
             if v is not None:
-                velocity = 0.0 if self._is_stale(InputKind.WINCH_VELOCITY, at_ns) else v
+                stale = self._is_stale(InputKind.WINCH_VELOCITY, at_ns)
+                velocity = 0.0 if stale else v
+                stamp = self._inputs[InputKind.WINCH_VELOCITY].stamp_ns
+                if stamp is not None:  # stale once at_ns − stamp > input_timeout
+                    edge = stamp + round(self.settings.input_timeout * NS)
+                    span = (edge + 1, span[1]) if stale else (span[0], edge)
         rotary = self._inputs[InputKind.TOP_DRIVE_SPEED].value
-        return SurfaceCommand(velocity=velocity, position=position, rotary_speed=rotary)
+        self._command = SurfaceCommand(velocity=velocity, position=position, rotary_speed=rotary)
+        self._command_span = span
+        return self._command
 
     def _update_input_levels(self, clock_ns: int) -> None:
         timeout = round(self.settings.input_timeout * NS)
@@ -907,11 +932,15 @@ class TwinCore:
             self._refresh_nodes()
         # Views of the engine's flat state, not a State copy: this runs every step at 1 kHz.
         tension, torque = self.engine.element_tension, self.engine.element_torque
-        problem = self._implausible(tension, torque, self.engine.hookload)
-        if problem is not None:
-            self._reinitialise("MODEL IMPLAUSIBLE", problem, step)
-            return
-        self._check_loads(tension, torque, step.converged, step.iterations)
+        if self._screen(tension, torque):  # one compiled pass found nothing to report (twin/fastcheck.py)
+            if not step.converged:
+                self._check_loads(tension, torque, step.converged, step.iterations)
+        else:  # the full checks decide and word the alarms
+            problem = self._implausible(tension, torque, self.engine.hookload)
+            if problem is not None:
+                self._reinitialise("MODEL IMPLAUSIBLE", problem, step)
+                return
+            self._check_loads(tension, torque, step.converged, step.iterations)
         if self.residuals.next_due_ns <= self.model_stamp_ns:
             self._compare_measured()
         if step.due:
@@ -971,6 +1000,36 @@ class TwinCore:
         """Residuals (measured − predicted) computed since the last call."""
         return self.residuals.pop()
 
+    def _screen_setup(self) -> None:
+        """The section ranges with a make-up torque and the cablehead as arrays for :func:`fastcheck.screen`
+        (the same ranges :meth:`_check_loads` walks), and its first call (numba's cache load) now, not at a step."""
+        rows = [(first, last, float(section.makeup_torque))
+                for section, (first, last) in zip(self.scenario.string, self._sections, strict=True)
+                if section.makeup_torque is not None and last > first]
+        self._makeup_first = np.array([r[0] for r in rows], dtype=np.int64)
+        self._makeup_last = np.array([r[1] for r in rows], dtype=np.int64)
+        self._makeup_limit = np.array([r[2] for r in rows], dtype=np.float64)
+        self._screen_end = max((r[1] for r in rows), default=0)
+        self._screen_cablehead = self._cablehead if self._cablehead is not None else -1
+        self._screen(self.engine.element_tension, self.engine.element_torque, set_ratio=False)
+
+    def _screen(self, tension: np.ndarray, torque: np.ndarray, *, set_ratio: bool = True) -> bool:
+        """True when :func:`fastcheck.screen` finds nothing to report on this step (``load_ratio`` is set);
+        False: run the full checks (:meth:`_implausible`, :meth:`_check_loads`), which decide."""
+        n = tension.shape[0]
+        if n != self._inverse_breaking.shape[0] or torque.shape[0] != n or self._screen_end > n \
+                or self._screen_cablehead > n:
+            return False  # not the mesh the screen was set up for: the full checks
+        swl = self.settings.safe_working_load
+        bits, ratio = fastcheck.screen(tension, torque, self.engine.hookload, self._inverse_breaking,
+                                       self.settings.breaking_load_factor, self._makeup_first, self._makeup_last,
+                                       self._makeup_limit, self._screen_cablehead, math.nan if swl is None else swl)
+        if bits:
+            return False
+        if set_ratio:
+            self.load_ratio = ratio
+        return True
+
     def _note_events(self, events: list[Event]) -> None:
         """Keep a step's engine events in the bounded :attr:`recent_events` (the run drained them)."""
         self.recent_events.extend(events)
@@ -1012,6 +1071,7 @@ class TwinCore:
         if self._axial_mode is InputKind.WINCH_POSITION:
             counter = self._inputs[InputKind.WINCH_POSITION].value or 0.0
             self._position_offset = -counter
+        self._command = None
         if step.due:
             self._emit_sample()
 

@@ -1,0 +1,185 @@
+"""Geometry that follows the nodes (issue 10, model.md §8; geometry_update.py, Engine.refresh_geometry).
+
+* The compiled refresh is the set-up's law at the current depths: node_geometry,
+  build_contact_model and friction.node_factors at the nodes' current MDs give the same
+  rows (an S-shaped, tortuous well with cased/open-hole friction and a rigid tool).
+* Analytic case (statics): in a frictionless hole the effective tension at the top of a
+  uniform string is its buoyed weight per length times the vertical height it spans,
+  ``w·(TVD(md_bottom) − TVD(md_top))``, wherever the string is.  A pipe slid 1,500 ft into a
+  slant well must read that at its new depth; with the geometry of its t = 0 depths it would
+  keep the old weight (checked to differ by far more than the tolerance).  The gravity rows
+  are ``W_i·cos I(md_i)`` at the current md to within the refresh rule's lag, exactly after
+  a refresh.  Two meshes and steps.
+* The refresh rule does not move results: halving REFRESH_FRACTION changes the hook load of a
+  trip into an S-shaped well with friction by less than a tenth of the element-length
+  discretisation error (50 ft against 100 ft elements), with both schemes.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from athena_ros.model import geometry_update, kernel, si
+from athena_ros.model.config import (
+    DampingSpec,
+    FrictionInterval,
+    FrictionSpec,
+    InitialState,
+    Scenario,
+    SchemeName,
+    Section,
+    SectionKind,
+    SolverSpec,
+    SurfaceSpec,
+    Tortuosity,
+    WellShape,
+    WellSpec,
+)
+from athena_ros.model.contact import build_contact_model
+from athena_ros.model.engine import Engine, SurfaceCommand
+from athena_ros.model.friction import node_factors
+from athena_ros.model.geometry_update import current_node_md
+from athena_ros.model.well import node_geometry
+
+FT = si.FOOT
+IN = si.INCH
+FT_PER_MIN = si.FOOT / si.MINUTE
+
+
+def _s_well(**changes: object) -> WellSpec:
+    well = WellSpec(shape=WellShape.S_SHAPE, depth=9000.0 * FT, hole_diameter=8.5 * IN, kickoff=1000.0 * FT,
+                    build_end=2500.0 * FT, inclination=math.radians(40.0), drop_start=4000.0 * FT,
+                    drop_end=5500.0 * FT)
+    return replace(well, **changes)  # type: ignore[arg-type]
+
+
+def test_refresh_is_the_set_up_law_at_the_current_depths() -> None:
+    scenario = Scenario(
+        name="S well, tortuous, cased and open hole, a BHA",
+        well=_s_well(tortuosity=Tortuosity(amplitude=math.radians(0.5), period=100.0 * FT)),
+        string=(Section(kind=SectionKind.PIPE, length=5000.0 * FT, od=5.0 * IN, id=4.276 * IN),
+                Section(kind=SectionKind.TOOL, length=60.0 * FT, od=6.5 * IN, id=2.8 * IN)),
+        solver=SolverSpec(element_length=50.0 * FT, dt=1e-3, duration=1.0),
+        friction=FrictionSpec(dynamic=0.25, static=0.3,
+                              intervals=(FrictionInterval(start=0.0, end=3000.0 * FT, dynamic=0.15, static=0.2),)),
+    )
+    engine = Engine(scenario)
+    u = engine._nodes[kernel.R_U + engine._index[kernel.I_RING_U]]
+    u += 1234.5 * FT + np.linspace(0.0, 3.0, u.size)  # slid 1,234 ft in, and stretched
+    engine.refresh_geometry()
+    md = current_node_md(engine)
+    assert md[0] == pytest.approx(1234.5 * FT) and md[-1] == pytest.approx((5060.0 + 1234.5) * FT + 3.0)
+    mesh = replace(engine.mesh, node_md=md)
+    geometry = node_geometry(engine.path, md)
+    contact = build_contact_model(mesh, geometry, hole_diameter=scenario.well.hole_diameter)
+    nodes = engine._nodes
+    np.testing.assert_allclose(nodes[kernel.R_GRAVITY], mesh.node_buoyed_weight * geometry.cos_inclination,
+                               rtol=1e-13, atol=1e-9)
+    expected_pieces = np.hstack([contact.piece_weight_normal, contact.piece_delta_tangent])
+    assert engine._pieces.shape == expected_pieces.shape
+    np.testing.assert_allclose(engine._pieces, expected_pieces, rtol=1e-12, atol=1e-12)
+    np.testing.assert_array_equal(engine._index[kernel.I_PIECES:kernel.I_PIECES + md.size], contact.piece_offset)
+    np.testing.assert_allclose(nodes[kernel.R_F_S], contact.sinusoidal_load, rtol=1e-12)
+    np.testing.assert_allclose(nodes[kernel.R_F_H], contact.helical_load, rtol=1e-12)
+    np.testing.assert_allclose(nodes[kernel.R_TOOL], contact.tool_bending_force, rtol=1e-12, atol=1e-9)
+    assert contact.tool_bending_force.max() > 0.0  # the BHA is in a bend: the case tests something
+    mu_d, mu_s = node_factors(mesh, scenario.friction)
+    np.testing.assert_allclose(nodes[kernel.R_MU_D], mu_d, rtol=1e-14)
+    np.testing.assert_allclose(nodes[kernel.R_SRATIO] * engine._scalars[kernel.P_MU_S], mu_s, rtol=1e-14)
+    # The fast path's pieces are the same pieces.
+    first = engine._slots.T
+    np.testing.assert_allclose(first, expected_pieces[contact.piece_offset], rtol=1e-12, atol=1e-12)
+    assert engine._extra.shape[0] == expected_pieces.shape[0] - md.size
+    # The engine's normal force (the snapshot's buckling, the contact model) uses the new geometry too.
+    tension = np.full(md.size, 2.0e5)
+    np.testing.assert_allclose(engine.contact.normal_force(tension), contact.normal_force(tension), rtol=1e-12)
+
+
+def _slant_slide(element: float, dt: float, scheme: SchemeName) -> Scenario:
+    return Scenario(
+        name="pipe slid into a slant well",
+        well=WellSpec(shape=WellShape.SLANT, depth=9000.0 * FT, hole_diameter=8.5 * IN, kickoff=2000.0 * FT,
+                      inclination=math.radians(50.0)),
+        string=(Section(kind=SectionKind.PIPE, length=4000.0 * FT, od=3.5 * IN, id=2.992 * IN),),
+        solver=SolverSpec(element_length=element, dt=dt, duration=1e3, scheme=scheme),
+        damping=DampingSpec(viscous=30.0),
+    )
+
+
+@pytest.mark.parametrize(("element", "dt", "scheme"), [(100.0 * FT, 2e-3, SchemeName.SIMPLE),
+                                                       (50.0 * FT, 1e-3, SchemeName.FORWARD)])
+def test_a_string_slid_into_a_slant_well_weighs_its_vertical_height(element: float, dt: float,
+                                                                    scheme: SchemeName) -> None:
+    scenario = _slant_slide(element, dt, scheme)
+    engine = Engine(scenario)
+    w = engine.mesh.properties[0].buoyed_weight_per_length
+    tvd = engine.path.tvd
+    assert engine.hookload == pytest.approx(w * float(tvd(4000.0 * FT)), rel=1e-3)
+    slide, ramp, hold = 1500.0 * FT, 60.0, 20.0
+    t = 0.0
+    while t < ramp + hold - 1e-9:
+        t += dt
+        x = min(t / ramp, 1.0)
+        engine.step(dt, SurfaceCommand(position=slide * 0.5 * (1.0 - math.cos(math.pi * x))))
+    md = current_node_md(engine)
+    assert md[-1] - md[0] == pytest.approx(4000.0 * FT, rel=1e-3)
+    top = 0.0 if getattr(engine, "topology_version", None) is not None else float(tvd(md[0]))
+    expected = w * (float(tvd(md[-1])) - top)
+    frozen = w * float(tvd(4000.0 * FT))
+    assert abs(frozen / expected - 1.0) > 0.1  # the t = 0 geometry would be 17% off
+    assert engine.hookload == pytest.approx(expected, rel=2e-3)
+
+    follower = engine._geometry_follower
+    assert follower.refreshes > 100
+    weight = engine.mesh.node_buoyed_weight
+    lag = np.max(np.abs(engine._nodes[kernel.R_GRAVITY] - weight * engine.path.tangent(md)[:, 2]))
+    # Within the rule's lag: a node moved less than the limit since the last refresh, and
+    # |d cos I/d md| ≤ the build rate (3°/100 ft).
+    assert lag <= float(weight.max()) * follower.limit * math.radians(3.0) / (100.0 * FT) * 1.01
+    engine.refresh_geometry()
+    np.testing.assert_allclose(engine._nodes[kernel.R_GRAVITY], weight * engine.path.tangent(md)[:, 2],
+                               rtol=1e-13, atol=1e-9)
+
+
+def _s_trip(element: float, scheme: SchemeName) -> Scenario:
+    speed = 120.0 * FT_PER_MIN
+    return Scenario(
+        name="pipe tripped into an S well",
+        well=_s_well(),
+        string=(Section(kind=SectionKind.PIPE, length=5000.0 * FT, od=5.0 * IN, id=4.276 * IN),),
+        solver=SolverSpec(element_length=element, dt=1e-3, duration=150.0, scheme=scheme),
+        friction=FrictionSpec(dynamic=0.3),
+        initial=InitialState.STEADY,
+        surface=SurfaceSpec(velocity=((0.0, speed), (150.0, speed))),
+    )
+
+
+def _hook_history(scenario: Scenario, fraction: float, monkeypatch: pytest.MonkeyPatch) -> np.ndarray:
+    monkeypatch.setattr(geometry_update, "REFRESH_FRACTION", fraction)
+    engine = Engine(scenario)
+    dt = scenario.solver.dt
+    command = SurfaceCommand(velocity=float(scenario.surface.velocity[0][1]))  # type: ignore[index]
+    hook = []
+    for k in range(1, round(scenario.solver.duration / dt) + 1):
+        engine.step(dt, command)
+        if k % 1000 == 0:
+            hook.append(engine.hookload)
+    assert engine._geometry_follower.refreshes > 10
+    return np.array(hook)
+
+
+@pytest.mark.parametrize("scheme", [SchemeName.SIMPLE, SchemeName.FORWARD])
+def test_halving_the_refresh_tolerance_moves_less_than_the_mesh(scheme: SchemeName,
+                                                                monkeypatch: pytest.MonkeyPatch) -> None:
+    fine = _s_trip(50.0 * FT, scheme)
+    default = _hook_history(fine, geometry_update.REFRESH_FRACTION, monkeypatch)
+    halved = _hook_history(fine, geometry_update.REFRESH_FRACTION / 2.0, monkeypatch)
+    coarse = _hook_history(_s_trip(100.0 * FT, scheme), geometry_update.REFRESH_FRACTION, monkeypatch)
+    refresh_effect = np.max(np.abs(default - halved))
+    mesh_effect = np.max(np.abs(default - coarse))
+    assert mesh_effect > 1e-4 * np.max(np.abs(default))  # a real discretisation error to compare with
+    assert refresh_effect < 0.1 * mesh_effect, (refresh_effect, mesh_effect)
