@@ -182,3 +182,53 @@ def test_residual_statistics_equal_between_replay_and_twin_core(bags_made: dict[
     assert float(diagnostic.values["torque_rms_Nm"]) == pytest.approx(live["torque_Nm"]["rms"], rel=1e-5)
     recorded = bags.read_bag(out / "replay", topics=["/surface/hookload/residual", "/surface/torque/residual"])
     assert len(recorded) == 2 * 1201
+
+
+# --------------------------------------------------------------------------- over real DDS
+
+
+@pytest.mark.ros
+def test_node_publishes_residuals_and_raises_the_deviation_alarm(tmp_path: Path) -> None:
+    """The live node (a real process, its own DDS domain): a measured hook load 5 kN above the cable's
+    weight on the pickup well at rest gives residuals of +5 kN = measured − surface/hookload/predicted on
+    surface/hookload/residual, their statistics in /diagnostics, and (threshold 1 kN, hold 0.2 s) the
+    DEVIATION alarm on ``alarms``.  Waits on conditions with deadlines, never fixed sleeps."""
+    from domain_coordinator import domain_id
+
+    from athena_ros.ros.testing import RosPeer, TwinProcess, diagnostic_values
+    from athena_ros.twin import topics
+
+    startup = 60.0
+    scenario = ROOT / "test" / "data" / "bags" / "scenarios" / "cable_pickup.yaml"
+    params_file = tmp_path / "params.yaml"
+    params_file.write_text(
+        "athena_twin:\n  ros__parameters:\n"
+        f"    scenario: {scenario}\n    dt: 0.001\n    publish_rate: 50.0\n    record: false\n"
+        "    residual_threshold_hookload: 1000.0\n    residual_hold: 0.2\n", encoding="utf-8")
+    with domain_id() as free, TwinProcess(int(free), {}, params_file=params_file, log=tmp_path / "twin.log") as twin, \
+            RosPeer(int(free)) as peer:
+        residuals = peer.subscribe(topics.HOOKLOAD_RESIDUAL)
+        predicted = peer.subscribe(topics.HOOKLOAD_PREDICTED)
+        alarms = peer.subscribe(topics.ALARMS)
+        diagnostics = peer.subscribe(topics.DIAGNOSTICS)
+        peer.wait_for_subscribers([topics.HOOKLOAD_MEASURED], startup)
+        peer.wait_until(lambda: len(predicted) > 0, startup, "surface/hookload/predicted")
+        weight = float(predicted[-1][1].data)  # at rest: the cable's weight (no motion input: surface held)
+        measured = weight + 5000.0
+
+        def counted() -> int:
+            for _, msg in reversed(diagnostics):
+                values = diagnostic_values(msg, "athena_twin: residuals")
+                if values is not None:
+                    return int(values["hookload_count"])
+            return 0
+
+        peer.wait_until(lambda: len(residuals) >= 20 and counted() >= 20 and any(
+            "ALARM DEVIATION surface/hookload" in m.data for _, m in alarms), 30.0,
+            "residuals, their statistics and the deviation alarm",
+            every=lambda: peer.publish_float(topics.HOOKLOAD_MEASURED, measured), period=0.05)
+        assert twin.running, twin.output()
+        values = [float(m.data) for _, m in residuals]
+        assert values == pytest.approx([5000.0] * len(values), abs=1e-6 * weight)
+        line = next(m.data for _, m in alarms if "ALARM DEVIATION surface/hookload" in m.data)
+        assert "residual_threshold_hookload" in line

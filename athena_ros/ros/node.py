@@ -170,6 +170,17 @@ def estimate_array(estimate: Any) -> Float64MultiArray:
     return msg
 
 
+def estimate_array(estimate: Any) -> Float64MultiArray:
+    """``friction/estimate``: [μ, σ] per factor; dim 0 labelled with the factors, dim 1 ``value,sigma``."""
+    msg = Float64MultiArray()
+    factors, columns = estimate.labels
+    n = len(estimate.values)
+    msg.layout.dim = [MultiArrayDimension(label=factors, size=n, stride=2 * n),
+                      MultiArrayDimension(label=columns, size=2, stride=2)]
+    msg.data = list(estimate.data)
+    return msg
+
+
 #: rclpy messages for :func:`athena_ros.twin.messages.sample_messages` (bags get rosbags ones).
 RCLPY_MESSAGES = MessageMaker(
     float64=lambda x: Float64(data=x),
@@ -574,6 +585,8 @@ class TwinNode(Node):
             self._publish_sample(sample)
         for residual in self.core.pop_residuals():  # measured − predicted (twin/residuals.py)
             self._publish(topics.BY_NAME[residual.topic], Float64(data=residual.value), residual.stamp_ns)
+        for estimate in self.core.pop_estimates():  # live calibration (twin/calibration.py)
+            self._publish(topics.FRICTION_ESTIMATE, estimate_array(estimate), estimate.stamp_ns)
         for estimate in self.core.pop_estimates():  # live calibration (twin/calibration.py)
             self._publish(topics.FRICTION_ESTIMATE, estimate_array(estimate), estimate.stamp_ns)
         if self._view_md and self.view is not None:

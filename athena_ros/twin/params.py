@@ -28,6 +28,7 @@ from pathlib import Path
 
 from athena_ros.errors import InputError
 from athena_ros.model.config import Scenario
+from athena_ros.twin.calibration import CalibrationSettings
 from athena_ros.twin.core import InputLimits, TwinSettings
 from athena_ros.twin.depth import DepthAlarmSettings
 from athena_ros.twin.forecast import DEFAULT_HORIZON as DEFAULT_FORECAST_HORIZON
@@ -69,6 +70,7 @@ class ParamSpec:
 
 _LIMITS = InputLimits()
 _RESIDUALS = ResidualSettings()
+_CALIBRATION = CalibrationSettings()
 _DEPTH = DepthAlarmSettings()
 #: The twin's defaults, one place: the fields of :class:`~athena_ros.twin.core.TwinSettings` (and
 #: :class:`~athena_ros.twin.core.InputLimits` above); the parameters below read them.
@@ -150,6 +152,13 @@ PARAMS: tuple[ParamSpec, ...] = (
                           "ahead under the current inputs held, in a background thread (forecast/*); 0 = off"),
     ParamSpec(name="forecast_horizon", kind=float, default=DEFAULT_FORECAST_HORIZON, unit="s", low=1.0, high=600.0,
               description="how far ahead each forecast looks (model time)"),
+    ParamSpec(name="calibration_window", kind=float, default=_CALIBRATION.window, unit="s", low=0.0, high=3600.0,
+              description="live calibration: refit the friction factor over this much of the latest model time "
+                          "(friction/estimate); 0 = off (twin/calibration.py)"),
+    ParamSpec(name="calibration_period", kind=float, default=_CALIBRATION.period, unit="s", low=0.1, high=3600.0,
+              description="live calibration: model time between refits (and between the window's start states)"),
+    ParamSpec(name="calibration_apply", kind=bool, default=_CALIBRATION.apply, read_only=False,
+              description="apply each live friction estimate to the model (logged, and a CALIBRATION line on alarms)"),
     ParamSpec(name="foxglove_port", kind=int, default=0, low=0, high=65535,
               description="TCP port of the embedded Foxglove WebSocket server (live view); 0 = off"),
     ParamSpec(name="foxglove_host", kind=str, default="127.0.0.1",
@@ -236,6 +245,8 @@ def settings_from(values: Mapping[str, ParamValue], scenario: Scenario) -> TwinS
         residuals=ResidualSettings(threshold_hookload=number("residual_threshold_hookload"),
                                    threshold_torque=number("residual_threshold_torque"),
                                    hold=number("residual_hold")),
+        calibration=CalibrationSettings(window=number("calibration_window"), period=number("calibration_period"),
+                                        apply=bool(values.get("calibration_apply", _CALIBRATION.apply))),
         depth_alarms=DepthAlarmSettings(td_distance=number("td_alarm_distance"),
                                         surface_distance=number("surface_alarm_distance")),
     )
