@@ -52,6 +52,7 @@ sys.path.insert(0, str(ROOT))
 from athena_ros.model import si  # noqa: E402
 from athena_ros.ros.testing import RosPeer, TwinProcess, diagnostic_values  # noqa: E402
 from athena_ros.twin import topics  # noqa: E402
+from athena_ros.twin.forecast import DEFAULT_HORIZON, DEFAULT_RATE  # noqa: E402
 
 WELL = ROOT / "config" / "bags" / "demo_wireline_jarring.yaml"
 SPEED = 60 * si.FOOT / si.MINUTE  # m/s
@@ -99,6 +100,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--elements", type=int, default=None,
                         help="mesh the well into about this many elements (default: the file's 50 ft elements)")
     parser.add_argument("--no-record", action="store_true", help="run the node without recording")
+    parser.add_argument("--forecast", action="store_true",
+                        help="run the node's background forecast (forecast_rate 1 Hz, horizon 30 s); "
+                             "default: off (the baseline to compare with)")
     parser.add_argument("--domain-id", type=int, default=None)
     parser.add_argument("--json", type=Path, help="also write the results as JSON here")
     args = parser.parse_args(argv)
@@ -119,7 +123,8 @@ def main(argv: list[str] | None = None) -> int:
 
             elements = int(Engine(load_scenario(WELL, live=True)).node_md.size) - 1
         params = {"scenario": well, "dt": args.dt, "tick_rate": args.tick_rate, "record": not args.no_record,
-                  "record_dir": tmp, "publish_rate": 50.0}
+                  "record_dir": tmp, "publish_rate": 50.0,
+                  "forecast_rate": DEFAULT_RATE if args.forecast else 0.0, "forecast_horizon": DEFAULT_HORIZON}
         with TwinProcess(domain, params, log=Path(tmp) / "twin.log") as twin, RosPeer(domain, "bench") as peer:
             diagnostics = peer.subscribe(topics.DIAGNOSTICS)
             peer.wait_for_subscribers([topics.WINCH_VELOCITY], 90.0)
@@ -152,6 +157,7 @@ def main(argv: list[str] | None = None) -> int:
         "dt_s": args.dt,
         "tick_rate_hz": args.tick_rate,
         "record": not args.no_record,
+        "forecast": args.forecast,
         "windows": len(rows),
         "real_time_factor_mean": statistics.fmean(rtf),
         "real_time_factor_min": min(rtf),

@@ -240,76 +240,107 @@ def downhole_share(engine: Engine, node: int) -> float:
     return float(np.asarray(engine.below_share)[node])
 
 
+class _Watch:
+    """What :func:`project` reads from the engine each step, set up again when nodes enter or leave
+    (a moving string's ``topology_version`` changes): views of the element tension and torque, the
+    downhole node (kept at its distance from the bottom node) and its share, the limits' ranges."""
+
+    def __init__(self, engine: Engine, downhole_node: int, limits: LoadLimits) -> None:
+        self.version = getattr(engine, "topology_version", None)
+        self.limits = limits
+        self.node = int(downhole_node)
+        self._setup(engine)
+
+    def _setup(self, engine: Engine) -> None:
+        self.tension = engine.element_tension
+        self.torque = engine.element_torque
+        self.last_node = int(np.asarray(engine.node_md).size) - 1
+        self.node = min(max(self.node, 0), self.last_node)
+        self.share = downhole_share(engine, self.node)
+        self.interior = 0 < self.node < self.last_node
+
+    def refresh(self, engine: Engine) -> None:
+        """After a topology change: the node at the same distance from the bottom, the limits on the new nodes."""
+        from_bottom = self.last_node - self.node
+        self.version = getattr(engine, "topology_version", None)
+        if self.limits.section_names or self.limits.cablehead_element >= 0 or self.limits.safe_working_load:
+            self.limits = LoadLimits.of(engine.scenario, engine, safe_working_load=self.limits.safe_working_load)
+        self.last_node = int(np.asarray(engine.node_md).size) - 1
+        self.node = self.last_node - from_bottom
+        self._setup(engine)
+
+
 def project(
     engine: Engine,
     *,
     start_time: float,
     steps: Iterable[tuple[float, float]],
-    command: CommandAt,
+    command: SurfaceCommand | CommandAt,
     downhole_node: int,
     limits: LoadLimits | None = None,
     series_step: float = SERIES_STEP,
     horizon: float | None = None,
     on_step: Callable[[float, float, list[Event]], None] | None = None,
 ) -> ForecastResult:
-    """Step ``engine`` (a fork: it is consumed) through ``steps`` = (t_end, dt) under ``command(t_end)``.
+    """Step ``engine`` (a fork: it is consumed) through ``steps`` = (t_end, dt) under ``command``
+    (one :class:`SurfaceCommand` for every step, or ``command(t_end)``).
 
     Model time starts at ``start_time`` (the engine's state); points of the series every
     ``series_step`` (the first at ``start_time``).  ``on_step(t, dt, events)`` is called after each
-    step (the offline verb samples its CSV there).  A diverging step ends the forecast
-    (``error`` says why).
+    step.  A diverging step ends the forecast (``error`` says why).  The per-step work besides the
+    engine's step is one compiled pass (:func:`_watch`) and a few comparisons.
     """
     wall = wallclock.perf_counter()
-    share = downhole_share(engine, downhole_node)
-    last_node = int(np.asarray(engine.node_md).size) - 1
-    interior = 0 < downhole_node < last_node
-    limit_codes_done: set[str] = set()
     passes: list[LimitPass] = []
+    done: set[str] = set()
     events: list[Event] = list(engine.pop_events())
     out = np.zeros(7)
-    if limits is None:
-        limits = _NO_LIMITS
-    swl = limits.safe_working_load or 0.0
-    first, last, limit, cable_e = limits.section_first, limits.section_last, limits.section_limit, limits.cablehead_element
+    w = _Watch(engine, downhole_node, limits if limits is not None else _NO_LIMITS)
+    lim = w.limits
+    swl = lim.safe_working_load or 0.0
+    fixed, command_at = (command, None) if isinstance(command, SurfaceCommand) else (SurfaceCommand(), command)
 
     def downhole() -> float:
-        if interior:
+        if w.interior:
             return float(out[_W_DOWN])
-        return engine.hookload if downhole_node == 0 else engine.bottom_force
+        return engine.hookload if w.node == 0 else engine.bottom_force
 
-    _watch(engine.element_tension, engine.element_torque, downhole_node, share, 0.0, first, last, limit, -1, out)
+    _watch(w.tension, w.torque, w.node, w.share, 0.0, lim.section_first, lim.section_last, lim.section_limit, -1, out)
     times = [start_time]
     hook = [engine.hookload]
-    down_now = downhole()
-    down = [down_now]
-    worst, worst_time = down_now, start_time
-    next_point = start_time + series_step
-    slack = 1e-9 * series_step
+    worst = downhole()
+    worst_time = start_time
+    down = [worst]
+    next_point = start_time + series_step - 1e-9 * series_step
     count = 0
     t = start_time
     error: str | None = None
+    step = engine.step
     for t, dt in steps:
         try:
-            engine.step(dt, command(t))
+            step(dt, fixed if command_at is None else command_at(t))
         except ConvergenceError as err:
             error = str(err)
             break
         count += 1
-        flags = _watch(engine.element_tension, engine.element_torque, downhole_node, share, swl, first, last, limit,
-                       cable_e, out)
-        value = downhole()
+        if getattr(engine, "topology_version", None) != w.version:
+            w.refresh(engine)
+            lim = w.limits
+        flags = _watch(w.tension, w.torque, w.node, w.share, swl, lim.section_first, lim.section_last,
+                       lim.section_limit, lim.cablehead_element, out)
+        value = float(out[_W_DOWN]) if w.interior else downhole()
         if value > worst:
             worst, worst_time = value, t
         if flags:
-            _note_limits(flags, out, limits, t, limit_codes_done, passes)
+            _note_limits(flags, out, lim, t, done, passes)
         new = engine.pop_events() if engine.events else _NO_EVENTS
         if new:
             events.extend(new)
-        if t >= next_point - slack:
+        if t >= next_point:
             times.append(t)
             hook.append(engine.hookload)
             down.append(value)
-            while next_point <= t + slack:
+            while next_point <= t:
                 next_point += series_step
         if on_step is not None:
             on_step(t, dt, new)
@@ -390,19 +421,9 @@ class Forecaster:
 
     def run(self, engine: Engine, *, start_time: float, command: SurfaceCommand | CommandAt) -> ForecastResult:
         """Project ``engine`` (a fork, consumed) from model time ``start_time`` under ``command``."""
-        at = _constant(command) if isinstance(command, SurfaceCommand) else command
         return project(engine, start_time=start_time, steps=fixed_steps(start_time, self.dt, self.horizon),
-                       command=at, downhole_node=self.downhole_node, limits=self.limits,
+                       command=command, downhole_node=self.downhole_node, limits=self.limits,
                        series_step=self.series_step, horizon=self.horizon)
-
-
-def _constant(command: SurfaceCommand) -> CommandAt:
-    """The same command at every step (``hold``)."""
-
-    def at(_t: float) -> SurfaceCommand:
-        return command
-
-    return at
 
 
 def hold_command(core: TwinCore) -> SurfaceCommand:
