@@ -94,6 +94,7 @@ from athena_ros.run import NS, Sample
 from athena_ros.twin import cdr, joint_states, params, topics
 from athena_ros.twin.core import ERROR, OK, US, WARN, InputKind, TwinCore, TwinSettings, window_stats
 from athena_ros.twin.diagnostics import DiagnosticEntry
+from athena_ros.twin.forecast import ForecastMessages, LiveForecast, forecast_messages, series_layout_label
 from athena_ros.twin.messages import MessageMaker, StringMdWatch, sample_messages
 from athena_ros.twin.realtime import BagRecorder, TickLoop
 from athena_ros.twin.topics import QosKind, TopicSpec
@@ -181,6 +182,20 @@ def estimate_array(estimate: Any) -> Float64MultiArray:
     return msg
 
 
+def series_array(values: Any, step: float) -> Float64MultiArray:
+    """A forecast series: layout label ``dt=STEP`` (s between values; twin/forecast.py series_layout_label)."""
+    msg = Float64MultiArray()
+    n = len(values)
+    msg.layout.dim = [MultiArrayDimension(label=series_layout_label(step), size=n, stride=n)]
+    msg.data = values.tolist() if hasattr(values, "tolist") else list(values)
+    return msg
+
+
+#: rclpy messages of the forecast topics (:func:`athena_ros.twin.forecast.forecast_messages`).
+FORECAST_MESSAGES = ForecastMessages(float64=lambda x: Float64(data=x), string=lambda text: String(data=text),
+                                     series=series_array)
+
+
 #: rclpy messages for :func:`athena_ros.twin.messages.sample_messages` (bags get rosbags ones).
 RCLPY_MESSAGES = MessageMaker(
     float64=lambda x: Float64(data=x),
@@ -224,6 +239,8 @@ class TwinNode(Node):
         self.scenario = load_scenario(self.scenario_path, live=True)
         self.settings = live_settings(values, self.scenario)
         self.core = TwinCore(self.scenario, self.settings)
+        #: forecast_rate > 0: the background forecast (twin/forecast.py), started and published by the tick.
+        self._forecast = LiveForecast.from_params(values, self.scenario, self.settings)
         self.sim_time = bool(self.get_parameter("use_sim_time").value)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         step_cost = self.core.measure_step_cost(STARTUP_STEPS)
@@ -595,12 +612,24 @@ class TwinNode(Node):
                           self.core.model_stamp_ns)
         if samples and self.view is not None:
             self.view.time(samples[-1].stamp_ns)
+        if self._forecast is not None:
+            self._forecast_tick()
         self._publish_alarms()
         after = self.now_ns()
         if after is not None:
             self._lags.append(max(0, self.target_ns(after) - self.core.model_stamp_ns) / NS)
         self._tick_costs.append(time.perf_counter() - tick_begin)
         self._tick_cpu += time.thread_time() - cpu_begin
+
+    def _forecast_tick(self) -> None:
+        """Start a forecast when one is due (a fork of the engine, now); publish one that has finished."""
+        assert self._forecast is not None
+        self._forecast.tick(self.core)
+        done = self._forecast.take()
+        if done is not None:
+            stamp, result = done  # stamped with the model time it starts from
+            for spec, msg in forecast_messages(result, FORECAST_MESSAGES):
+                self._publish(spec, msg, stamp)
 
     def _publish_alarms(self) -> None:
         for event in self.core.pop_alarms():
@@ -788,6 +817,8 @@ class TwinNode(Node):
 
     def close(self) -> None:
         """Stop the tick thread and the live view and finish the bag (idempotent)."""
+        if self._forecast is not None:
+            self._forecast.close()
         if self._loop is not None:
             self._loop.stop()
         if self.view is not None:
