@@ -488,6 +488,8 @@ class LiveForecast:
         self.completed = 0
         self.skipped = 0
         self.last_wall = 0.0  # s of wall time the last forecast took
+        self.failures = 0  # forecasts that raised (``last_error`` says why); the worker goes on
+        self.last_error = ""
         self._next = 0.0  # model time of the next forecast
         self._busy = False
         self._result: tuple[int, ForecastResult] | None = None
@@ -542,6 +544,9 @@ class LiveForecast:
                     self._result = (stamp, result)
                     self.completed += 1
                     self.last_wall = result.wall_seconds
+            except Exception as err:  # a bug must not stop the worker or the node: counted, the next one runs
+                self.failures += 1
+                self.last_error = f"{type(err).__name__}: {' '.join(str(err).split())}"
             finally:
                 self._busy = False
 
