@@ -109,7 +109,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from athena_ros.errors import ConvergenceError
-from athena_ros.model import kernel, payout
+from athena_ros.model import geometry_update, kernel, payout
 from athena_ros.model.config import BottomCondition, FrictionSpec, InitialState, Scenario, SectionKind
 from athena_ros.model.contact import ContactModel, build_contact_model
 from athena_ros.model.elements import (
@@ -263,6 +263,7 @@ class State:
     bottom_torque: float = 0.0  # what the bottom condition resists the bottom node's rotation with, N·m
     iterations: int = 0
     converged: bool = True
+    on_bottom: bool = False  # the bottom node stands on TD (held there by bottom_axial_hold; it can lift off)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -389,6 +390,9 @@ class Engine:
         self.initial_theta = initial.theta[0].copy()
         self.surface_origin = float(initial.u[0][0])
         self._scalars[kernel.P_U0_BOTTOM] = self.initial_u_bottom
+        # Issue 10: the hole bottom (kernel.hole_bottom) and the geometry that follows the nodes (refresh_geometry).
+        self._scalars[kernel.P_TD_U] = geometry_update.td_displacement(self)
+        self._geometry_follower = geometry_update.GeometryFollower(self)
         # Issue 10: payout and pull-in at the surface, material coordinates (payout.py; must come last).
         self._spool = payout.Spool(self)
         self._last_dt = scenario.solver.dt
@@ -921,6 +925,7 @@ class Engine:
         s[kernel.S_BOT_TQ] = state.bottom_torque
         s[kernel.S_ITER] = state.iterations
         s[kernel.S_CONV] = state.converged
+        s[kernel.S_TD_DOWN] = state.on_bottom
         s[kernel.S_DIRTY] = 1.0
         s[kernel.S_NCUR] = 0.0
         s[kernel.S_WKEY:kernel.S_WKEY + 8] = math.nan
@@ -986,6 +991,7 @@ class Engine:
             bottom_torque=float(s[kernel.S_BOT_TQ]),
             iterations=int(s[kernel.S_ITER]),
             converged=bool(s[kernel.S_CONV]),
+            on_bottom=bool(s[kernel.S_TD_DOWN]),
         )
 
     @property
@@ -1054,6 +1060,8 @@ class Engine:
             bad = kernel.step(self._nodes, self._pieces, self._index, s, w, dt, surface_position, rotary)
         self._state_view = None
         self._last_dt = dt
+        if not bad and (s[kernel.S_GEO_DUE] or self._nodes.shape[1] != self._geometry_follower.n_nodes):
+            self.refresh_geometry()
         if not bad:
             self._spool.after_step(self)  # the stub's weight on the hook; splits and merges (payout.py)
         if s[kernel.S_NEV]:
@@ -1065,6 +1073,20 @@ class Engine:
                 f"the solution diverged at t = {t:.6g} s, node {node} (md {self.mesh.node_md[node]:.1f} m): "
                 "try a smaller dt or element length"
             )
+
+    def refresh_geometry(self) -> None:
+        """Recompute every per-node row that depends on where the node is in the hole (issue 10).
+
+        From each node's current MD (:func:`geometry_update.current_node_md`): the along-hole
+        weight, the contact pieces, buckling loads, tool bending and the friction factors of
+        ``friction.intervals``; no matrix depends on them (nothing is re-factored).  :meth:`step`
+        calls it when some node has moved by more than ``geometry_update.REFRESH_FRACTION`` of
+        the smallest geometry scale since the last refresh (geometry_update.py: the rule, its
+        cost and why it does not move results); a caller may call it any time (after moving
+        nodes itself, e.g. a split or merge at the surface).
+        """
+        self._state_view = None
+        self._geometry_follower.refresh(self)
 
     def _collect_events(self) -> None:
         s = self._scalars
@@ -1080,6 +1102,10 @@ class Engine:
                 event = Event(time=time, kind="torque_limit", detail=f"surface torque reached {limit or 0.0:.0f} N·m")
             elif code_int == kernel.EV_BOTTOM_RELEASE:
                 event = Event(time=time, kind="bottom_release", detail=f"bottom broke free at {value:.0f} N")
+            elif code_int == kernel.EV_TD_TAG:
+                event = Event(time=time, kind="td_tag", detail="the tool sets down on TD")
+            elif code_int == kernel.EV_TD_LIFT_OFF:
+                event = Event(time=time, kind="td_lift_off", detail="the tool lifts off TD")
             elif code_int == kernel.EV_SPEED_CONTROL:
                 event = Event(time=time, kind="speed_control", detail="top drive back to speed control")
             else:
@@ -1153,7 +1179,7 @@ class Engine:
             probe_nodes=self.probe_nodes,
             tension_at_node=tension_at_node,
             torque_at_node=torque_at_node,
-            bottom_held=not math.isnan(s[kernel.S_BOT_AX]),
+            bottom_held=not math.isnan(s[kernel.S_BOT_AX]) and not s[kernel.S_TD_DOWN],
         )
 
 
