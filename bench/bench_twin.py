@@ -97,6 +97,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seconds", type=float, default=30.0, help="measured run length, s (default 30)")
     parser.add_argument("--dt", type=float, default=0.001, help="model step, s (default 0.001)")
     parser.add_argument("--tick-rate", type=float, default=250.0, help="node tick rate, Hz (default 250)")
+    parser.add_argument("--tick-priority", type=int, default=0,
+                        help="the node's tick_priority (SCHED_FIFO priority of its tick thread; default 0: normal)")
     parser.add_argument("--elements", type=int, default=None,
                         help="mesh the well into about this many elements (default: the file's 50 ft elements)")
     parser.add_argument("--no-record", action="store_true", help="run the node without recording")
@@ -125,6 +127,8 @@ def main(argv: list[str] | None = None) -> int:
         params = {"scenario": well, "dt": args.dt, "tick_rate": args.tick_rate, "record": not args.no_record,
                   "record_dir": tmp, "publish_rate": 50.0,
                   "forecast_rate": DEFAULT_RATE if args.forecast else 0.0, "forecast_horizon": DEFAULT_HORIZON}
+        if args.tick_priority:
+            params["tick_priority"] = args.tick_priority
         with TwinProcess(domain, params, log=Path(tmp) / "twin.log") as twin, RosPeer(domain, "bench") as peer:
             diagnostics = peer.subscribe(topics.DIAGNOSTICS)
             peer.wait_for_subscribers([topics.WINCH_VELOCITY], 90.0)
@@ -139,7 +143,10 @@ def main(argv: list[str] | None = None) -> int:
             cpu1, wall1 = cpu_seconds(twin.proc.pid), time.monotonic()
             assert twin.running, twin.output()
     timing = [diagnostic_values(m, "athena_twin: timing") for _, m in diagnostics[2:windows]]
-    rows = [t for t in timing if t is not None]
+    rows = [t for t in timing if t is not None and "real_time_factor" in t]  # windows of a started model
+    if not rows:
+        print("athena_twin bench: no diagnostics window of a running model came", file=sys.stderr)
+        return 1
     rtf = [float(t["real_time_factor"]) for t in rows]
     p99 = [float(t["lag_p99_s"]) for t in rows]
     worst = [float(t["lag_max_s"]) for t in rows]
@@ -156,6 +163,7 @@ def main(argv: list[str] | None = None) -> int:
         "elements": elements,
         "dt_s": args.dt,
         "tick_rate_hz": args.tick_rate,
+        "tick_priority": int(float(rows[-1].get("tick_priority", 0))),
         "record": not args.no_record,
         "forecast": args.forecast,
         "windows": len(rows),
@@ -179,8 +187,9 @@ def main(argv: list[str] | None = None) -> int:
         "load_average": os.getloadavg()[0],
     }
     print(f"athena_twin bench: {result['well']}, {elements} elements, dt {args.dt * 1e3:g} ms, "
-          f"tick {args.tick_rate:g} Hz, record {'on' if result['record'] else 'off'}, {len(rows)} one-second "
-          f"windows, {os.cpu_count()} CPUs, load average {result['load_average']:.2f}")
+          f"tick {args.tick_rate:g} Hz (priority {result['tick_priority'] or 'normal'}), record "
+          f"{'on' if result['record'] else 'off'}, {len(rows)} one-second windows, {os.cpu_count()} CPUs, "
+          f"load average {result['load_average']:.2f}")
     print(f"  real-time factor   mean {result['real_time_factor_mean']:.4f}   min {result['real_time_factor_min']:.4f}")
     print(f"  tick lag p99       median {result['tick_lag_p99_s_median'] * 1e3:.2f} ms   "
           f"worst window {result['tick_lag_p99_s_worst'] * 1e3:.2f} ms   worst tick {result['tick_lag_max_s'] * 1e3:.2f} ms")

@@ -228,3 +228,25 @@ def test_a_recorder_error_is_raised_by_check(tmp_path: Path) -> None:
         recorder.check()
     recorder.close()
     assert not writer.is_open
+
+
+def test_a_refused_tick_priority_warns_and_keeps_normal_scheduling() -> None:
+    """Priority 200 is outside SCHED_FIFO's 1-99 (refused by the kernel whatever the capabilities)."""
+    warnings: list[str] = []
+    ticked = threading.Event()
+    loop = TickLoop(ticked.set, lambda: 0.001, threading.RLock(), priority=200, warn=warnings.append)
+    loop.start()
+    assert ticked.wait(30.0)
+    loop.stop()
+    assert loop.applied_priority == 0
+    assert len(warnings) == 1 and warnings[0].startswith("tick_priority 200: the tick thread keeps normal scheduling")
+
+
+def test_tick_priority_0_asks_for_nothing() -> None:
+    warnings: list[str] = []
+    ticked = threading.Event()
+    loop = TickLoop(ticked.set, lambda: 0.001, threading.RLock(), warn=warnings.append)
+    loop.start()
+    assert ticked.wait(30.0)
+    loop.stop()
+    assert loop.applied_priority == 0 and warnings == []

@@ -117,6 +117,9 @@ STARTUP_STEPS = 20
 #: The interpreter's thread switch interval in the node, s (Python's default 5 ms): the tick thread waits
 #: at most this long for the GIL while the executor or recorder thread runs Python (twin/realtime.py).
 SWITCH_INTERVAL = 5e-4
+#: The executor's wait when nothing comes, s: how soon Ctrl-C / SIGTERM and a thread's error are seen (the
+#: ticks do not depend on it; each idle wake-up costs the executor's wait-set rebuild, ~0.3 ms of Python).
+SPIN_TIMEOUT = 0.2
 
 _PARAM_TYPES = {str: ParameterType.PARAMETER_STRING, float: ParameterType.PARAMETER_DOUBLE,
                 int: ParameterType.PARAMETER_INTEGER, bool: ParameterType.PARAMETER_BOOL}
@@ -157,17 +160,6 @@ def float_array(values: Any) -> Float64MultiArray:
     n = len(values)
     msg.layout.dim = [MultiArrayDimension(label="md", size=n, stride=n)]
     msg.data = values.tolist() if hasattr(values, "tolist") else list(values)
-    return msg
-
-
-def estimate_array(estimate: Any) -> Float64MultiArray:
-    """``friction/estimate``: [μ, σ] per factor; dim 0 labelled with the factors, dim 1 ``value,sigma``."""
-    msg = Float64MultiArray()
-    factors, columns = estimate.labels
-    n = len(estimate.values)
-    msg.layout.dim = [MultiArrayDimension(label=factors, size=n, stride=2 * n),
-                      MultiArrayDimension(label=columns, size=2, stride=2)]
-    msg.data = list(estimate.data)
     return msg
 
 
@@ -305,6 +297,7 @@ class TwinNode(Node):
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         tick_rate = float(values["tick_rate"])
         self._tick_period = 1.0 / tick_rate
+        self._tick_priority = int(values["tick_priority"])
         #: Model steps a tick takes (wall time: ticks fall on the step grid, twin/realtime.py).
         self._tick_steps = max(1, round(self._tick_period / self.settings.dt))
         self._diag_timer = self.create_timer(DIAGNOSTICS_PERIOD, self._publish_diagnostics, clock=self._steady)
@@ -715,6 +708,7 @@ class TwinNode(Node):
         if cost is not None and "REAL TIME" in self.core.active_alarms and values["window_skipped_s"] == 0.0:
             self.core.check_real_time(cost * US, stamp_ns=now)  # clears it once steps fit (never raises it)
         values["input_delay_s"] = self.input_delay_ns / NS
+        values["tick_priority"] = float(self._loop.applied_priority if self._loop is not None else 0)
         values["late_inputs"] = float(self.core.late_inputs)
         # the core lives input_delay behind the clock: its lag and the inputs' ages are taken there
         entries = self.core.diagnostics(self.target_ns(now), values)
@@ -791,7 +785,8 @@ class TwinNode(Node):
     def start_ticking(self) -> None:
         """Start the tick thread (idempotent); :meth:`close` stops it."""
         if self._loop is None:
-            self._loop = TickLoop(self._tick, self._tick_delay, self._lock)
+            self._loop = TickLoop(self._tick, self._tick_delay, self._lock, priority=self._tick_priority,
+                                  warn=self.get_logger().warning)
             self._loop.start()
 
     def _tick_delay(self) -> float:
@@ -969,7 +964,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         sys.setswitchinterval(SWITCH_INTERVAL)
         node.start_ticking()
         while stop.signal is None and context.ok():
-            executor.spin_once(timeout_sec=0.05)
+            executor.spin_once(timeout_sec=SPIN_TIMEOUT)
             node.check_threads()
         return 0
     except AthenaError as err:

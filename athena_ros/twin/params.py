@@ -98,6 +98,10 @@ PARAMS: tuple[ParamSpec, ...] = (
               description="output samples per second of model time"),
     ParamSpec(name="tick_rate", kind=float, default=250.0, unit="Hz", low=1.0, high=2000.0,
               description="how often the node advances the model to the clock"),
+    ParamSpec(name="tick_priority", kind=int, default=0, low=0, high=99,
+              description="real-time (SCHED_FIFO) priority of the tick thread, 1-99, so that a loaded machine "
+                          "does not make ticks late (needs CAP_SYS_NICE or an rtprio limit; refused: a warning, "
+                          "normal scheduling); 0 = normal scheduling"),
     ParamSpec(name="downhole_probe", kind=str, default="",
               description="probe of downhole/tension; empty = top of the first tool/jar/fish section"),
     ParamSpec(name="input_timeout", kind=float, default=_default("input_timeout"), unit="s", low=0.01, high=3600.0, read_only=False,

@@ -22,6 +22,13 @@ When a tick runs (``TickLoop``'s ``delay`` callable says how long to sleep):
 * sim time (``/clock``): every ``1 / tick_rate`` of wall time, as the timer did (the clock is
   not predictable).
 
+Priority.  ``tick_priority`` > 0 (a node parameter, default 0) runs the tick thread under
+``SCHED_FIFO`` at that priority: on a machine shared with other busy processes a woken tick otherwise
+waits for a CPU for milliseconds, which the tick lag shows at once.  It needs ``CAP_SYS_NICE`` or an
+``rtprio`` limit (``/etc/security/limits.conf``); refused, the thread keeps normal scheduling and the
+node warns.  The kernel's real-time throttling (``sched_rt_runtime_us``, 95 %) and :data:`MIN_GAP`
+keep a tick that cannot catch up from taking a CPU whole.
+
 Each tick is followed by at least :data:`MIN_GAP` of sleep, so a tick that cannot catch up (a
 machine too slow for ``dt``) still leaves the executor thread the lock and the GIL between
 ticks; ``advance_to``'s deadline bounds one tick, ``max_lag`` skips what cannot be caught up.
@@ -39,6 +46,7 @@ kept and raised in the node's main loop (:meth:`BagRecorder.check`), as before f
 
 from __future__ import annotations
 
+import os
 import threading
 from collections import deque
 from collections.abc import Callable
@@ -60,12 +68,17 @@ class TickLoop:
     """
 
     def __init__(self, tick: Callable[[], None], delay: Callable[[], float], lock: Any,
-                 name: str = "athena_twin tick") -> None:
+                 name: str = "athena_twin tick", *, priority: int = 0,
+                 warn: Callable[[str], None] | None = None) -> None:
         self._tick = tick
         self._delay = delay
         self._lock = lock
         self._stop = threading.Event()
         self.error: BaseException | None = None
+        #: SCHED_FIFO priority asked for (0: normal scheduling) and the one the thread got (:meth:`_schedule`).
+        self.priority = int(priority)
+        self.applied_priority = 0
+        self._warn = warn
         self._thread = threading.Thread(target=self._run, name=name, daemon=True)
 
     def start(self) -> None:
@@ -75,8 +88,22 @@ class TickLoop:
     def running(self) -> bool:
         return self._thread.is_alive()
 
+    def _schedule(self) -> None:
+        """Give this thread the real-time priority asked for (Linux: scheduling is per thread); a refusal
+        (no CAP_SYS_NICE, no rtprio limit, not Linux) leaves it on normal scheduling, with a warning."""
+        if self.priority <= 0:
+            return
+        try:
+            os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(self.priority))
+        except (AttributeError, OSError) as err:
+            if self._warn is not None:
+                self._warn(f"tick_priority {self.priority}: the tick thread keeps normal scheduling ({err})")
+            return
+        self.applied_priority = self.priority
+
     def _run(self) -> None:
         stop = self._stop
+        self._schedule()
         try:
             while not stop.is_set():
                 with self._lock:
