@@ -33,6 +33,7 @@ from conftest import FOOT, REPO, SCENARIO_DIR
 from athena_ros import forecast as offline
 from athena_ros.model import si
 from athena_ros.model.engine import Engine, SurfaceCommand
+from athena_ros.model.timeline import profile_integral, profile_value
 from athena_ros.run import NS
 from athena_ros.scenario import load_scenario, parse_scenario
 from athena_ros.simulate import simulate, surface_command
@@ -203,8 +204,14 @@ def test_stop_decelerates_to_rest_over_the_stopping_distance() -> None:
         t = run.result.time - run.at
         expected = np.where(t < abs(v0) / deceleration, v0 + deceleration * t, 0.0)
         np.testing.assert_allclose(run.result.surface_velocity, expected, atol=1e-9)
+        planned = run.planned.surface.velocity
+        commanded = profile_integral(planned, run.at + run.horizon) - profile_integral(planned, run.at)
+        assert commanded == pytest.approx(-v0**2 / (2 * deceleration), rel=1e-9)
+        # the string's top node comes to rest with the winch, after about the stopping distance (it is the
+        # top node, not the winch: it also moves with its element's stretch, 0.3 % here on a moving string)
+        assert abs(run.result["surface.velocity"][-1]) < 1e-6
         travelled = run.result["surface.displacement"][-1] - run.result["surface.displacement"][0]
-        assert travelled == pytest.approx(-v0**2 / (2 * deceleration), rel=1e-4)
+        assert travelled == pytest.approx(-v0**2 / (2 * deceleration), rel=1e-2)
 
 
 def test_a_profile_file_yaml_and_csv_give_the_same_forecast(tmp_path: Path) -> None:
@@ -307,7 +314,9 @@ def test_cli_writes_simulates_layout_with_a_forecast_block(tmp_path: Path) -> No
     done = _athena("forecast", JARRING, "--at", "1.5", "--horizon", "1.5", "--out", out,
                    "--safe-working-load", "3000 lbf", "--units", "oilfield")
     assert done.returncode == 0, done.stderr
-    assert "jar fires in 0.639 s" in done.stdout
+    simulated = json.loads((sim / "summary.json").read_text())
+    fire = next(e["time_s"] for e in simulated["jar_events"] if e["event"] == "firing")
+    assert f"jar fires in {fire - 1.5:.3f} s" in done.stdout
     for name in ("timeseries.csv", "summary.json", "run", "tension.png", "torque.png", "forecast.png"):
         assert (out / name).exists(), name
     with (sim / "timeseries.csv").open() as handle:
@@ -318,7 +327,7 @@ def test_cli_writes_simulates_layout_with_a_forecast_block(tmp_path: Path) -> No
     assert float(rows[1][0]) == pytest.approx(1.5) and float(rows[-1][0]) == pytest.approx(3.0)
     summary = json.loads((out / "summary.json").read_text())
     block = summary["forecast"]
-    assert block["jar_fire_s"] == pytest.approx(2.139, abs=1e-9) and block["horizon_s"] == 1.5
+    assert block["jar_fire_s"] == fire and block["horizon_s"] == 1.5
     assert summary["simulated_seconds"] == pytest.approx(1.5)
     assert [e["event"] for e in summary["events"]] == ["jar_firing", "jar_open"]
     assert block["limits_passed"][0]["code"] == "SAFE WORKING LOAD"
@@ -388,7 +397,8 @@ def test_cli_bad_profile_files(tmp_path: Path, name: str, text: str, message: st
 
 def test_hold_of_a_position_profile_keeps_its_speed_over_the_last_step() -> None:
     """A depth-counter profile (position) held at T moves on at its speed over the last step before T:
-    the surface displacement grows linearly at that speed, continuous at T."""
+    the commanded depth change grows linearly at that speed from where it was at T (continuous), and
+    the string's top node follows (within 1 %: on a moving string it also moves with its element's stretch)."""
     text = JARRING.read_text().replace(
         'velocity: [["0 s", "0 ft/min"], ["1 s", "-60 ft/min"], ["3 s", "-60 ft/min"]]',
         'position: [["0 s", "0 ft"], ["1 s", "-0.5 ft"], ["3 s", "-2.5 ft"]]')
@@ -396,6 +406,10 @@ def test_hold_of_a_position_profile_keeps_its_speed_over_the_last_step() -> None
     run = offline.run_forecast(scenario, at=0.5, horizon=1.5, plan=offline.hold_plan())
     speed = -0.5 * FOOT / 1.0
     np.testing.assert_allclose(run.result.surface_velocity, speed, rtol=1e-6)
-    surface = run.result["surface.displacement"]
     t = run.result.time - run.at
-    np.testing.assert_allclose(surface - surface[0], speed * t, atol=1e-6)
+    planned = run.planned.surface.position
+    commanded = np.array([profile_value(planned, x) for x in run.result.time])
+    np.testing.assert_allclose(commanded - profile_value(planned, run.at), speed * t, rtol=1e-9, atol=1e-12)
+    assert profile_value(planned, run.at) == pytest.approx(profile_value(scenario.surface.position, 0.5), abs=1e-15)
+    surface = run.result["surface.displacement"]
+    np.testing.assert_allclose(surface - surface[0], speed * t, rtol=1e-2, atol=1e-5)
