@@ -40,6 +40,13 @@ both ``friction.dynamic`` and ``friction.static``, an evaluation with μ_s < μ_
 takes μ_s = μ_d.  ``friction.dynamic`` is the factor where no
 ``friction.intervals`` entry applies (the intervals keep theirs).
 
+μ_s.  The static factor shapes only the breakaway peaks and the tension held
+after a stop, and the objective is piecewise in it (each node sticks or slips):
+a gradient fit of ``friction.static`` / ``friction.static_factor`` can stop in a
+local minimum, with a σ that does not cover the truth.  Compare the signals'
+``rms_after`` with their noise (``calibration.json``): an RMS well above the noise
+says so.  μ_d (and damping) are smooth and recovered to their σ (test_calibrate.py).
+
 Jacobian and uncertainty.  Forward differences, step ``h_j = diff_step ·
 max(|θ_j|, floor_j)`` (1 % by default: the model has stick/slip thresholds, so
 a much smaller step sees their switching, not the slope), away from a bound.
@@ -183,6 +190,8 @@ def bounds(scenario: Scenario, names: Sequence[str], mode: str) -> tuple[np.ndar
             high[i] = min(high[i], friction.static)
         elif mode == StaticMode.FACTOR and "friction.static_factor" not in names and friction.dynamic > 0:
             high[i] = min(high[i], limits.MAX_FRICTION / (friction.static / friction.dynamic))
+    if "friction.static" in names and "friction.dynamic" not in names and friction is not None:
+        low[list(names).index("friction.static")] = friction.dynamic  # μ_s ≥ μ_d
     if "friction.static_factor" in names and friction is not None and friction.dynamic > 0:
         i = list(names).index("friction.static_factor")
         high[i] = min(high[i], limits.MAX_FRICTION / friction.dynamic)
@@ -447,16 +456,19 @@ class Fit:
     status: str
     predicted_before: dict[str, np.ndarray]
     predicted_after: dict[str, np.ndarray]
+    #: s²·(JᵀJ)⁻¹ of the fitted values (SI), in the order of ``names``.
+    covariance: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros((0, 0)))
 
     def as_dict(self, problem: Problem) -> dict[str, Any]:
         t0 = problem.messages[0].timestamp_ns
         lo, hi = problem.window_ns
         return {
             "fitted": {
-                name: {"value": float(v), "sigma": float(s), "initial": float(i), "bounds": [float(a), float(b)]}
+                name: {"value": float(v), "sigma": _finite(s), "initial": float(i), "bounds": [float(a), float(b)]}
                 for name, v, s, i, a, b in zip(self.names, self.value, self.sigma, self.initial, self.low, self.high,
                                                 strict=True)
             },
+            "covariance": [[_finite(c) for c in row] for row in np.asarray(self.covariance).tolist()],
             "rms_before": self.rms_before,
             "rms_after": self.rms_after,
             "rms_unit": "noise sigma (residuals scaled by each signal's noise level, after the sensor terms)",
@@ -482,6 +494,11 @@ class Fit:
             "scenario": problem.scenario.name,
             "sigma_from": "s^2 * diag((J^T J)^-1), J the Jacobian of the noise-scaled residual at the solution",
         }
+
+
+def _finite(x: float) -> float | None:
+    """``x`` for JSON: None where it is not finite (a singular JᵀJ leaves σ undetermined)."""
+    return float(x) if math.isfinite(x) else None
 
 
 def jacobian(problem: Callable[[np.ndarray], np.ndarray], theta: np.ndarray, f0: np.ndarray, steps: np.ndarray,
@@ -512,6 +529,8 @@ def calibrate(problem: Problem, *, mapper: Mapper = map, diff_step: float = DEFA
     """Fit ``problem`` (module docstring); ``mapper`` computes the Jacobian's columns (default serial)."""
     from scipy.optimize import least_squares
 
+    if "friction.dynamic" in problem.names and "friction.static" in problem.names:
+        return _static_via_factor(problem, mapper=mapper, diff_step=diff_step, max_evaluations=max_evaluations)
     names = problem.names
     theta0 = current_values(problem.scenario, names)
     low, high = bounds(problem.scenario, names, problem.mode)
@@ -552,6 +571,7 @@ def calibrate(problem: Problem, *, mapper: Mapper = map, diff_step: float = DEFA
         covariance = s2 * np.linalg.inv(J.T @ J)
         sigma = np.sqrt(np.clip(np.diag(covariance), 0.0, None))
     except np.linalg.LinAlgError:
+        covariance = np.full((p, p), math.inf)
         sigma = np.full(p, math.inf)
 
     def terms(pred: Mapping[str, np.ndarray]) -> dict[str, tuple[float, float]]:
@@ -568,8 +588,29 @@ def calibrate(problem: Problem, *, mapper: Mapper = map, diff_step: float = DEFA
         signals_after=_rms(problem.readings.values, corrected(pred_after)),
         sensor_before=terms(pred_before), sensor_after=terms(pred_after),
         residual_variance=s2, evaluations=evaluations, status=str(result.message),
-        predicted_before=pred_before, predicted_after=pred_after,
+        predicted_before=pred_before, predicted_after=pred_after, covariance=covariance,
     )
+
+
+def _static_via_factor(problem: Problem, *, mapper: Mapper, diff_step: float, max_evaluations: int) -> Fit:
+    """μ_d and μ_s together: fitted as μ_d and the factor f = μ_s/μ_d ∈ [1, 1.5/μ_d] (so μ_s ≥ μ_d holds
+    inside the box, without a flat region where μ_s would be clamped), reported as μ_s = f·μ_d with the
+    covariance carried over: Σ_user = T Σ Tᵀ, T the Jacobian of (μ_d, f) → (μ_d, f·μ_d)."""
+    names = problem.names
+    inner = dataclasses.replace(problem, names=tuple("friction.static_factor" if n == "friction.static" else n
+                                                     for n in names))
+    fit = calibrate(inner, mapper=mapper, diff_step=diff_step, max_evaluations=max_evaluations)
+    d, k = names.index("friction.dynamic"), names.index("friction.static")
+    transform = np.eye(len(names))
+    transform[k, d], transform[k, k] = fit.value[k], fit.value[d]
+    value, initial = fit.value.copy(), fit.initial.copy()
+    value[k] = fit.value[k] * fit.value[d]
+    initial[k] = fit.initial[k] * fit.initial[d]
+    covariance = transform @ fit.covariance @ transform.T
+    low, high = fit.low.copy(), fit.high.copy()
+    low[k], high[k] = PARAMETERS["friction.static"].low, PARAMETERS["friction.static"].high
+    return dataclasses.replace(fit, names=names, value=value, initial=initial, low=low, high=high,
+                               covariance=covariance, sigma=np.sqrt(np.clip(np.diag(covariance), 0.0, None)))
 
 
 # --------------------------------------------------------------------------- outputs

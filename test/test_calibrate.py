@@ -78,10 +78,10 @@ def test_calibrate_recovers_dynamic_friction(trip_bag: Path, tmp_path: Path) -> 
 
 def test_jacobian_columns_go_through_the_mapper(trip_bag: Path) -> None:
     """``calibrate(..., mapper=...)``: the Jacobian's columns are computed by the given map-like callable
-    (athena calibrate --scheduler hands them to a cluster), with the serial map's result; two parameters
-    over a window (the first rotation, 15-30 s)."""
+    (athena calibrate --scheduler hands them to a cluster); μ_d and μ_s together over a window (the stop
+    and the first rotation, 15-30 s), fitted as μ_d and μ_s/μ_d so that μ_s ≥ μ_d holds throughout."""
     scenario = load_scenario(TRIP)
-    names = ("friction.dynamic", "damping.viscous")
+    names = ("friction.dynamic", "friction.static")
     problem = read_problem(trip_bag, scenario, names, mode="static_factor", window=(15.0, 30.0), sensor="linear")
     assert problem.readings.values["torque"].size == 301
     calls: list[int] = []
@@ -93,10 +93,12 @@ def test_jacobian_columns_go_through_the_mapper(trip_bag: Path) -> None:
 
     fit = calibrate(problem, mapper=recording_map, max_evaluations=12)
     assert calls and all(n == len(names) for n in calls)
-    # started at the truth (μ_d 0.27, 20 N·s/m² of mud drag): stays there, σ finite and positive
+    # started at the truth (μ_d 0.27, μ_s 0.32): stays there (the gain is fitted), σ finite and positive
     assert fit.value[0] == pytest.approx(MU_D, abs=max(3 * fit.sigma[0], 1e-4))
-    assert fit.value[1] == pytest.approx(20.0, abs=max(3 * fit.sigma[1], 0.02))
+    assert fit.value[1] == pytest.approx(MU_S, abs=max(3 * fit.sigma[1], 1e-3))
+    assert fit.value[1] >= fit.value[0]
     assert np.all(np.isfinite(fit.sigma)) and np.all(fit.sigma > 0)
+    assert fit.covariance.shape == (2, 2) and fit.covariance[0, 0] == pytest.approx(fit.sigma[0] ** 2)
 
 
 @pytest.mark.parametrize(
