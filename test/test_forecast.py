@@ -40,6 +40,7 @@ from athena_ros.simulate import simulate, surface_command
 from athena_ros.twin.core import InputKind, TwinCore, TwinSettings
 from athena_ros.twin.forecast import (
     Forecaster,
+    LiveForecast,
     LoadLimits,
     downhole_node_of,
     hold_command,
@@ -287,6 +288,41 @@ def test_the_live_forecaster_under_hold_is_the_twin_stepped_on_with_the_same_inp
     fired = [e.time for e in core.recent_events if e.kind == "jar_firing"]
     assert fired and result.jar_fire_time == pytest.approx(fired[0], abs=1e-9)
     assert 0 < result.jar_fire_in < 2.0
+
+
+def test_the_live_forecast_forks_at_a_tick_and_hands_back_the_result_of_its_thread() -> None:
+    """LiveForecast: due by model time, the fork taken at the tick (the twin steps on meanwhile), the
+    result stamped with the tick's model time and equal to a Forecaster run on a fork made there; the
+    safe working load is the core's parameter at the tick."""
+    scenario = load_scenario(JARRING, live=True)
+    settings = TwinSettings(dt=1e-3, publish_interval=0.1, safe_working_load=2500.0)
+    core = TwinCore(scenario, settings)
+    core.start(0)
+    core.receive(InputKind.WINCH_VELOCITY, -60 * FOOT / MINUTE, 0)
+    core.advance_to(round(0.5 * NS), skip=False)
+    live = LiveForecast(scenario, dt=1e-3, rate=2.0, horizon=2.0)
+    try:
+        stamp = core.model_stamp_ns
+        reference = Forecaster(dt=1e-3, horizon=2.0, downhole_node=core.downhole_node,
+                               limits=LoadLimits.of(scenario, core.engine, safe_working_load=2500.0)).run(
+            core.engine.fork(), start_time=core.model_time, command=hold_command(core))
+        assert live.tick(core) and not live.tick(core), "due once per period of model time"
+        core.advance_to(round(0.9 * NS), skip=False)  # the live model goes on while the worker forecasts
+        assert live.wait(60.0), "the forecast ends"
+        taken = live.take()
+        assert taken is not None and live.take() is None
+        assert taken[0] == stamp and live.completed == 1 and live.failures == 0
+        result = taken[1]
+        np.testing.assert_array_equal(result.hookload, reference.hookload)
+        assert result.jar_fire_time == reference.jar_fire_time is not None
+        assert result.alarm_text() == reference.alarm_text() and "SAFE WORKING LOAD in" in result.alarm_text()
+        assert not live.tick(core), "at 0.9 s the next (1.0 s) is not due yet"
+        core.advance_to(round(1.0 * NS), skip=False)
+        assert live.tick(core), "one period (0.5 s) later it is"
+        assert live.wait(60.0)
+    finally:
+        live.close()
+    assert not live._thread.is_alive()
 
 
 def test_series_label_round_trip_and_downhole_node() -> None:

@@ -494,7 +494,9 @@ class LiveForecast:
         self._busy = False
         self._result: tuple[int, ForecastResult] | None = None
         self._lock = threading.Lock()
-        self._jobs: queue.Queue[tuple[int, Engine, float, SurfaceCommand, int] | None] = queue.Queue(maxsize=1)
+        self._finished = threading.Event()  # set when a forecast ends (done or failed); cleared by tick
+        self._jobs: queue.Queue[tuple[int, Engine, float, SurfaceCommand, int, float | None] | None] = \
+            queue.Queue(maxsize=1)
         self._thread = threading.Thread(target=self._work, name="athena-forecast", daemon=True)
         self._thread.start()
 
@@ -520,8 +522,10 @@ class LiveForecast:
         engine = core.engine.fork()
         node = int(getattr(core, "downhole_node", downhole_node_of(self.scenario, engine)))
         self._busy = True
+        self._finished.clear()
         self.started += 1
-        self._jobs.put((core.model_stamp_ns, engine, now, hold_command(core), node))
+        swl = core.settings.safe_working_load  # the parameter now: a run-time change counts from the next one
+        self._jobs.put((core.model_stamp_ns, engine, now, hold_command(core), node, swl))
         return True
 
     def take(self) -> tuple[int, ForecastResult] | None:
@@ -535,9 +539,9 @@ class LiveForecast:
             job = self._jobs.get()
             if job is None:
                 return
-            stamp, engine, start, command, node = job
+            stamp, engine, start, command, node, swl = job
             try:
-                limits = LoadLimits.of(self.scenario, engine, safe_working_load=self.safe_working_load)
+                limits = LoadLimits.of(self.scenario, engine, safe_working_load=swl)
                 forecaster = Forecaster(dt=self.dt, horizon=self.horizon, downhole_node=node, limits=limits)
                 result = forecaster.run(engine, start_time=start, command=command)
                 with self._lock:
@@ -549,6 +553,11 @@ class LiveForecast:
                 self.last_error = f"{type(err).__name__}: {' '.join(str(err).split())}"
             finally:
                 self._busy = False
+                self._finished.set()
+
+    def wait(self, timeout: float) -> bool:
+        """Wait until the forecast started last has ended; False after ``timeout`` s (tests, shutdown)."""
+        return self._finished.wait(timeout)
 
     def close(self, timeout: float = 5.0) -> None:
         """Stop the worker (after the forecast it is running, if any)."""
