@@ -207,3 +207,41 @@ def test_calibration_parameters() -> None:
         params.settings_from({"calibration_period": 0.0}, scenario)
     with pytest.raises(InputError, match="calibration_apply"):
         params.settings_from({"calibration_apply": "yes"}, scenario)
+
+
+def test_live_refit_runs_in_a_background_thread(trip_bag: Path, tmp_path: Path) -> None:
+    """As in the live node: the refit runs beside the stepping (a thread), the estimate is taken at a later
+    advance, and the model's friction is left alone without calibration_apply."""
+    from athena_ros import bag as bags
+    from athena_ros.run import NS
+    from athena_ros.twin.calibration import CalibrationSettings
+    from athena_ros.twin.core import InputKind, TwinCore, TwinSettings
+
+    scenario = load_scenario(_start_scenario(tmp_path))
+    settings = TwinSettings(dt=scenario.solver.dt, calibration=CalibrationSettings(window=20.0, period=10.0))
+    core = TwinCore(scenario, settings)
+    calibrator = core.calibrator
+    assert calibrator is not None and calibrator.background
+    kinds = {"/surface/winch/velocity": InputKind.WINCH_VELOCITY, "/surface/top_drive/speed": InputKind.TOP_DRIVE_SPEED,
+             "/surface/hookload": InputKind.HOOKLOAD, "/surface/torque": InputKind.TORQUE}
+    messages = bags.read_bag(trip_bag)
+    t0 = messages[0].timestamp_ns
+    core.start(t0)
+    estimates = []
+    for m in messages:
+        if m.timestamp_ns > t0 + 25 * NS:
+            break
+        core.advance_to(m.timestamp_ns)
+        core.receive(kinds[m.topic], float(m.value.data), m.timestamp_ns)
+        estimates += core.pop_estimates()
+    calibrator.wait(timeout=300.0)
+    core.advance_to(t0 + 25 * NS + 5 * 10**6)
+    estimates += core.pop_estimates()
+    assert len(estimates) == 1
+    (estimate,) = estimates
+    assert estimate.stamp_ns == t0 + 20 * NS
+    assert abs(estimate.values[0] - MU_D) < 0.02 * MU_D
+    assert core.engine.mu_dynamic[0] == 0.15  # not applied
+    status = {e.name: e for e in core.diagnostics(core.model_stamp_ns)}["athena_twin: calibration"]
+    assert status.values["estimates"] == "1"
+    assert float(status.values["friction.dynamic"]) == pytest.approx(estimate.values[0], rel=1e-5)
