@@ -189,10 +189,12 @@ def test_residual_statistics_equal_between_replay_and_twin_core(bags_made: dict[
 
 @pytest.mark.ros
 def test_node_publishes_residuals_and_raises_the_deviation_alarm(tmp_path: Path) -> None:
-    """The live node (a real process, its own DDS domain): a measured hook load 5 kN above the cable's
-    weight on the pickup well at rest gives residuals of +5 kN = measured − surface/hookload/predicted on
-    surface/hookload/residual, their statistics in /diagnostics, and (threshold 1 kN, hold 0.2 s) the
-    DEVIATION alarm on ``alarms``.  Waits on conditions with deadlines, never fixed sleeps."""
+    """The live node (a real process, its own DDS domain): a constant measured hook load M, 5 kN above the
+    cable's first predicted weight on the pickup well (no motion input: the surface is held), gives
+    residuals r = M − p on surface/hookload/residual with p a value the node predicted
+    (surface/hookload/predicted, within the range it published), their statistics in /diagnostics, and
+    (threshold 1 kN, hold 0.2 s) the DEVIATION alarm on ``alarms``.  Waits on conditions with deadlines,
+    never fixed sleeps."""
     from domain_coordinator import domain_id
 
     from athena_ros.ros.testing import RosPeer, TwinProcess, diagnostic_values
@@ -229,6 +231,10 @@ def test_node_publishes_residuals_and_raises_the_deviation_alarm(tmp_path: Path)
             every=lambda: peer.publish_float(topics.HOOKLOAD_MEASURED, measured), period=0.05)
         assert twin.running, twin.output()
         values = [float(m.data) for _, m in residuals]
-        assert values == pytest.approx([5000.0] * len(values), abs=1e-6 * weight)
+        seen = [float(m.data) for _, m in predicted]
+        low, high = min(seen), max(seen)
+        tolerance = 1e-6 * weight  # a reading meets the state at its own time, between two published samples
+        assert all(low - tolerance <= measured - r <= high + tolerance for r in values), (values[:5], low, high)
+        assert all(r > 1000.0 for r in values)  # beyond the threshold: hence the alarm
         line = next(m.data for _, m in alarms if "ALARM DEVIATION surface/hookload" in m.data)
         assert "residual_threshold_hookload" in line
