@@ -57,8 +57,13 @@ It writes into ``OUT`` (``out_dir``), in the units of ``--units``
 * ``replay.png`` — predicted (and measured) hook load, surface torque,
   downhole tension and torque against time (klbf and ft·lbf, or kN and kN·m);
 * ``summary.json`` — counts, timing, comparison statistics (bias, RMS, max
-  error, R²; in the CSV unit, with a ``display`` block in klbf / kN), alarms,
-  and any problem with the bag.
+  error, R²; in the CSV unit, with a ``display`` block in klbf / kN), the twin
+  core's residuals (``residuals``: measured − predicted at each reading's time,
+  count / mean / RMS / max in SI, as the live node's ``/diagnostics``;
+  :mod:`athena_ros.twin.residuals`), the live calibration's estimates
+  (``friction_estimates``, with ``calibration_window`` > 0), alarms, and any
+  problem with the bag.  The output bag also holds ``surface/hookload/residual``,
+  ``surface/torque/residual`` and ``friction/estimate``.
 """
 
 from __future__ import annotations
