@@ -5,9 +5,10 @@
   rows (an S-shaped, tortuous well with cased/open-hole friction and a rigid tool).
 * Analytic case (statics): in a frictionless hole the effective tension at the top of a
   uniform string is its buoyed weight per length times the vertical height it spans,
-  ``w·(TVD(md_bottom) − TVD(md_top))``, wherever the string is.  A pipe slid 1,500 ft into a
-  slant well must read that at its new depth; with the geometry of its t = 0 depths it would
-  keep the old weight (checked to differ by far more than the tolerance).  The gravity rows
+  ``w·(TVD(md_bottom) − TVD(md_top))``, wherever the string is.  A pipe paid 1,500 ft further
+  into a slant well (payout at the surface, top at MD 0) must read ``w·TVD(md_bottom)`` at its
+  new depth, wherever its nodes have come from (each node's geometry follows it down the
+  build into the tangent, and the new nodes paid in take theirs).  The gravity rows
   are ``W_i·cos I(md_i)`` at the current md to within the refresh rule's lag, exactly after
   a refresh.  Two meshes and steps.
 * The refresh rule does not move results: halving REFRESH_FRACTION changes the hook load of a
@@ -99,9 +100,9 @@ def test_refresh_is_the_set_up_law_at_the_current_depths() -> None:
     np.testing.assert_allclose(engine.contact.normal_force(tension), contact.normal_force(tension), rtol=1e-12)
 
 
-def _slant_slide(element: float, dt: float, scheme: SchemeName) -> Scenario:
+def _slant_run_in(element: float, dt: float, scheme: SchemeName) -> Scenario:
     return Scenario(
-        name="pipe slid into a slant well",
+        name="pipe run into a slant well",
         well=WellSpec(shape=WellShape.SLANT, depth=9000.0 * FT, hole_diameter=8.5 * IN, kickoff=2000.0 * FT,
                       inclination=math.radians(50.0)),
         string=(Section(kind=SectionKind.PIPE, length=4000.0 * FT, od=3.5 * IN, id=2.992 * IN),),
@@ -112,9 +113,9 @@ def _slant_slide(element: float, dt: float, scheme: SchemeName) -> Scenario:
 
 @pytest.mark.parametrize(("element", "dt", "scheme"), [(100.0 * FT, 2e-3, SchemeName.SIMPLE),
                                                        (50.0 * FT, 1e-3, SchemeName.FORWARD)])
-def test_a_string_slid_into_a_slant_well_weighs_its_vertical_height(element: float, dt: float,
+def test_a_string_run_into_a_slant_well_weighs_its_vertical_height(element: float, dt: float,
                                                                     scheme: SchemeName) -> None:
-    scenario = _slant_slide(element, dt, scheme)
+    scenario = _slant_run_in(element, dt, scheme)
     engine = Engine(scenario)
     w = engine.mesh.properties[0].buoyed_weight_per_length
     tvd = engine.path.tvd
@@ -126,11 +127,11 @@ def test_a_string_slid_into_a_slant_well_weighs_its_vertical_height(element: flo
         x = min(t / ramp, 1.0)
         engine.step(dt, SurfaceCommand(position=slide * 0.5 * (1.0 - math.cos(math.pi * x))))
     md = current_node_md(engine)
-    assert md[-1] - md[0] == pytest.approx(4000.0 * FT, rel=1e-3)
-    top = 0.0 if getattr(engine, "topology_version", None) is not None else float(tvd(md[0]))
-    expected = w * (float(tvd(md[-1])) - top)
-    frozen = w * float(tvd(4000.0 * FT))
-    assert abs(frozen / expected - 1.0) > 0.1  # the t = 0 geometry would be 17% off
+    assert engine.length_in_hole == pytest.approx(4000.0 * FT + slide, rel=1e-12)  # paid in at surface
+    assert md[0] == pytest.approx(0.0, abs=element) and md[-1] == pytest.approx(5500.0 * FT, rel=2e-3)
+    expected = w * float(tvd(md[-1]))  # the whole string hangs from the surface, MD 0 (TVD 0)
+    before = w * float(tvd(4000.0 * FT))
+    assert abs(before / expected - 1.0) > 0.1  # the test tells the two apart
     assert engine.hookload == pytest.approx(expected, rel=2e-3)
 
     follower = engine._geometry_follower
@@ -183,3 +184,72 @@ def test_halving_the_refresh_tolerance_moves_less_than_the_mesh(scheme: SchemeNa
     mesh_effect = np.max(np.abs(default - coarse))
     assert mesh_effect > 1e-4 * np.max(np.abs(default))  # a real discretisation error to compare with
     assert refresh_effect < 0.1 * mesh_effect, (refresh_effect, mesh_effect)
+
+
+# --------------------------------------------------------------------------- a trip against the broomstick
+
+TRIP_TOP, TRIP_BOTTOM = 1500.0 * FT, 5800.0 * FT
+TRIP_SPEED = 300.0 * FT_PER_MIN
+TRIP_MU = 0.25
+COLLARS = 300.0 * FT
+
+
+def _trip_in_and_out(element: float, dt: float, scheme: SchemeName) -> Scenario:
+    """5" drill pipe over 300 ft of collars run from 1,500 ft to 5,800 ft through the S (build to 40°,
+    tangent, drop to vertical) and pulled back, at 300 ft/min with a 4 s reversal at the bottom."""
+    travel = (TRIP_BOTTOM - TRIP_TOP) / TRIP_SPEED
+    turn = 4.0
+    return Scenario(
+        name="drill pipe tripped in and out of an S-shaped well",
+        well=_s_well(),
+        string=(Section(kind=SectionKind.PIPE, name="drill_pipe", length=TRIP_TOP - COLLARS, od=5.0 * IN,
+                        id=4.276 * IN),
+                Section(kind=SectionKind.PIPE, name="collars", length=COLLARS, od=6.5 * IN, id=2.8125 * IN)),
+        solver=SolverSpec(element_length=element, dt=dt, duration=2.0 * travel + turn, scheme=scheme),
+        friction=FrictionSpec(dynamic=TRIP_MU),
+        # β·K damps the ringing of the reversal (no drag at uniform motion: the steady state is the same).
+        damping=DampingSpec(stiffness_proportional=0.05),
+        initial=InitialState.STEADY,
+        surface=SurfaceSpec(velocity=((0.0, TRIP_SPEED), (travel - turn / 2.0, TRIP_SPEED),
+                                      (travel + turn / 2.0, -TRIP_SPEED), (2.0 * travel + turn, -TRIP_SPEED))),
+    )
+
+
+@pytest.mark.parametrize(("element", "dt", "scheme"), [(100.0 * FT, 5e-3, SchemeName.SIMPLE),
+                                                       (50.0 * FT, 2.5e-3, SchemeName.FORWARD)])
+def test_slow_trip_in_and_out_of_an_s_well_follows_the_broomstick(element: float, dt: float,
+                                                                   scheme: SchemeName) -> None:
+    """The dynamic hook load at each bit depth within 1.5% of athena steady's trip-in / trip-out curve
+    (steady.broomstick at the same friction and mesh) over the whole trip but 200 ft at either end (the
+    start and the reversal, where the string's stretch changes), on a moving mesh (payout and pull-in
+    at the surface).  Measured: 0.43% in, 0.42% out (100 ft, simple)."""
+    from athena_ros.model.steady import Operation, broomstick
+    from athena_ros.model.timeline import profile_value
+
+    scenario = _trip_in_and_out(element, dt, scheme)
+    engine = Engine(scenario)
+    rows = []
+    steps = round(scenario.solver.duration / dt)
+    every = round(2.0 / dt)
+    for k in range(1, steps + 1):
+        velocity = profile_value(scenario.surface.velocity, (k - 0.5) * dt)
+        engine.step(dt, SurfaceCommand(velocity=velocity))
+        if k % every == 0:
+            rows.append((velocity, engine.tool_md, engine.hookload))
+    velocity, md, hook = np.array(rows).T
+    assert md.max() == pytest.approx(TRIP_BOTTOM, abs=element)  # it got there and back
+    assert md[-1] == pytest.approx(TRIP_TOP, abs=element)
+    full = replace(scenario, string=(replace(scenario.string[0], length=TRIP_BOTTOM + element - COLLARS),
+                                     scenario.string[1]))
+    margin = 200.0 * FT
+    for operation, moving in ((Operation.TRIP_IN, velocity > 0.0), (Operation.TRIP_OUT, velocity < 0.0)):
+        use = moving & (md > TRIP_TOP + margin) & (md < TRIP_BOTTOM - margin)
+        assert np.count_nonzero(use) > 100
+        chart = broomstick(full, frictions=(TRIP_MU,), bit_depths=md[use], operations=(operation,))
+        steady = chart.curve(operation, TRIP_MU)
+        error = np.max(np.abs(hook[use] / steady - 1.0))
+        assert error < 0.015, (operation.value, error)
+    # The two curves are far apart (friction matters), so the comparison can tell them apart.
+    chart = broomstick(full, frictions=(TRIP_MU,), bit_depths=[5000.0 * FT],
+                       operations=(Operation.TRIP_IN, Operation.TRIP_OUT))
+    assert chart.curve(Operation.TRIP_OUT, TRIP_MU)[0] / chart.curve(Operation.TRIP_IN, TRIP_MU)[0] > 1.2

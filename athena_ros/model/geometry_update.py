@@ -38,24 +38,33 @@ prediction made with the old one.  ``Engine.contact`` is replaced (the snapshot'
 buckling state reads its loads), ``Engine.geometry`` stays the t = 0 geometry.
 
 **The refresh rule.**  The geometry is recomputed when some node has moved by
-more than ``REFRESH_FRACTION`` (5%) of the smallest geometry scale since the last
-refresh: the shortest element, the closest survey-station spacing (a tortuous
-hole is resampled at a quarter … an eighth of its period, so that covers the
-tortuosity period) and the tortuosity period itself.  Between refreshes a node's
-geometry is that of a point at most that distance away.  The quantities that move
-are continuous in the node depths (piece lengths, the tangent and its turn vary
-continuously along a minimum-curvature path) and vary on those scales, so the
-error the lag makes in a node's contact and weight is O(fraction) of how much they
-change over one such scale, and the hook load, a sum over the string, changes by
-much less (test_geometry_follow.py: halving the fraction moves the trip's hook load
-by less than a tenth of the element-length discretisation error).  The test is one
-compiled pass over the displacements per step (``max_i |u_i − u_i,ref| > limit``,
-no allocation); a refresh is one compiled pass over nodes and pieces plus the
-re-allocation of the piece arrays (their count changes as stations cross share
-boundaries).  Measured on a 1,000-element string (2-core shared machine): the
-test ~0.3 µs per step, a refresh ~60 µs; tripping at 60 ft/min with 1 ms steps
-and 30 m stations and elements a refresh comes every ~5,000 steps, i.e.
-~0.01 µs per step amortised (test_geometry_follow.py prints the figures it measures).
+more than ``REFRESH_FRACTION`` (2%) of the smallest geometry scale since the last
+refresh (:func:`geometry_scale`: the scenario's element length, the median
+survey-station spacing, the tortuosity period; a tortuous hole is resampled at an
+eighth of its period, so that is covered too).  Between refreshes a node's geometry
+is that of a point at most that distance away.  Why that scale: the quantities that
+move are continuous in the node depths (piece lengths, the tangent and its turn vary
+continuously along a minimum-curvature path), so a lag δ shifts the whole string's
+geometry by δ and moves the hook load by about the weight and drag of δ of string,
+while the mesh's own error is first order in the element length h: δ ∝ h keeps the
+lag a fixed small fraction of the discretisation error at any mesh.  Measured
+(test_geometry_follow.py, a 300 ft trip into an S-shaped well at 120 ft/min, μ 0.3):
+at 5% the lag moved the hook load by 17% (simple) and 26% (forward) of the 100 ft
+against 50 ft element difference when halved, hence 2%, where halving it moves it by
+less than a tenth of that difference.
+
+The test is in the kernel (:func:`~athena_ros.model.kernel.geometry_due`: one
+vectorised pass ``max_i |u_i − u_ref,i| > limit`` at the end of each step, setting
+``S_GEO_DUE``; the engine reads one scalar), so a step that is not due costs ~0.1 µs
+at 1,000 elements.  A refresh is one compiled pass over nodes and pieces
+(:func:`_follow`) plus the re-allocated piece arrays (their count changes as stations
+cross share boundaries) and a new ``ContactModel``.  Measured on the bench's coupled
+stick-slip case (``athena bench`` ``rotating``, 1,000 elements of 3 m, tripping at
+60 ft/min, 1 ms steps; shared 2-core machine under load, best of 9): a refresh
+~110 µs (the compiled pass ~80 µs) against ~20 µs for a step, i.e. ~5.5 steps; the
+limit (2% of 3 m = 6 cm) is reached every ~200 steps, so following the geometry costs
+~0.55 µs per step amortised (~3% of the step), ~0.3 µs at a 10 µs step.  It scales
+as ``refresh·v·dt/(fraction·h)``: coarser meshes and slower trips cost less.
 
 **The hole bottom** (kernel.hole_bottom): the bottom node's displacement at which it
 reaches ``well.depth`` (TD) is ``P_TD_U = u_n(0) + (TD − md_n(0))``

@@ -900,7 +900,7 @@ def solve_systems(nodes: FloatArray, u_next: FloatArray, th_next: FloatArray, ro
 
 
 @numba.njit(cache=True, nogil=True)
-def hole_bottom(s: FloatArray, u_bottom: float, t: float) -> bool:
+def hole_bottom(nodes: FloatArray, s: FloatArray, u_bottom: float, t: float) -> bool:
     """The hole bottom (TD) as a compression-only contact of the bottom node (model.md §8); True if it changed.
 
     Called once per iteration of both steps with the iterate's bottom displacement.
@@ -912,13 +912,19 @@ def hole_bottom(s: FloatArray, u_bottom: float, t: float) -> bool:
     off (``S_BOT_AX`` NaN again), event ``EV_TD_LIFT_OFF``.  The reaction is the
     bottom force ``S_BOT_F`` (:func:`bottom_loads`, ≤ 0: the bottom pushes up), the
     bottom probe's tension.  No lift-off in the :data:`TD_DWELL_STEPS` steps after a
-    set-down.  Axial only (no torque from the bottom).  An active set
+    set-down.  While it stands on TD the bottom node's stick position follows it: if
+    it is also stuck (slow, in contact), its hold reaction is TD's, not static friction,
+    and must not count in the stuck-run breakaway (:func:`slipping_runs`; measured: it
+    made a pick-up off bottom cycle slip/stick for 40 iterations).  Axial only (no torque
+    from the bottom).  An active set
     can cycle inside one step's iterations when friction changes with the hold; after
     :data:`TD_FLIPS` changes in one step the contact keeps its state to the end of
     that step and the next step decides again.
     """
     if math.isnan(s[P_TD_U]):
         return False
+    if s[S_TD_DOWN] != 0.0:
+        nodes[R_STICK_U, nodes.shape[1] - 1] = u_bottom
     if s[S_TD_TIME] != t:
         s[S_TD_TIME] = t
         s[S_TD_FLIPS] = 0.0
@@ -1046,7 +1052,7 @@ def iterate(nodes: FloatArray, pieces: FloatArray, index: IntArray, s: FloatArra
                     s[S_BOT_ANG] = math.nan
                 changed = True
                 _event(s, EV_BOTTOM_RELEASE, t, abs(reaction))
-        if hole_bottom(s, u[n], t):
+        if hole_bottom(nodes, s, u[n], t):
             changed = True
         if friction:
             if stick_slip(nodes, s, u, theta, u1, th1, dt, sliding):
@@ -1813,7 +1819,7 @@ def iterate_fast(nodes: FloatArray, slots: FloatArray, extra: FloatArray, index:
                     s[S_BOT_ANG] = math.nan
                 changed = True
                 _event(s, EV_BOTTOM_RELEASE, t, abs(reaction))
-        if hole_bottom(s, u[n1 - 1], t):
+        if hole_bottom(nodes, s, u[n1 - 1], t):
             changed = True
         if friction and (any_old or reversals > 0.0):
             for i in range(n1):

@@ -548,14 +548,22 @@ def lockup_depth(
     ``atan(F/a)`` grows at the rate ``μ·sqrt(w·c)`` (``a = sqrt(w/c)``) and F is unbounded when it
     reaches π/2: ``L = F_s/(μw) + [atan(F_h/a₁) − atan(F_s/a₁)]/(μ·sqrt(w·c₁)) + [π/2 − atan(F_h/a₂)]/(μ·sqrt(w·c₂))``.
 
-    Found by scanning ``points`` depths evenly to ``min(string length, well depth)`` and bisecting
+    The top section is the spooled one (model.md §8): it is lengthened to reach TD, so the scan
+    covers the whole hole whatever is in it at t = 0.  Found by scanning ``points`` depths evenly to
+    the well depth and bisecting
     between the last free and the first locked one to ``resolution`` (default a tenth of the
     element length).  ``friction``: :func:`solve_steady`'s (default the scenario's factors).
     """
-    total = min(scenario.string_length, scenario.well.depth)
     step = scenario.solver.element_length / 10.0 if resolution is None else resolution
     if not (step > 0.0 and math.isfinite(step)):
         raise InputError(f"lock-up depth resolution must be a positive length; got {resolution} m")
+    top = scenario.string[0]
+    reach = scenario.well.depth - scenario.string_length  # the top section is spooled: it can reach TD
+    if reach > 0.0:
+        weight = None if top.weight is None else top.weight * (top.length + reach) / top.length
+        scenario = replace(scenario, string=(replace(top, length=top.length + reach, weight=weight),
+                                             *scenario.string[1:]))
+    total = scenario.well.depth
 
     def locked(depth: float) -> bool:
         string = scenario.string if depth >= scenario.string_length else bottom_of_string(scenario.string, depth)
