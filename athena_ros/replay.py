@@ -807,7 +807,8 @@ def summary_dict(result: ReplayResult, scenario_name: str, *, units: UnitSystem 
         "residuals": result.residuals,
         "friction_estimates": [{"time_s": (e.stamp_ns - result.t0_ns) / NS,
                                 "window_start_s": (e.window_start_ns - result.t0_ns) / NS,
-                                "names": list(e.names), "values": list(e.values), "sigmas": list(e.sigmas)}
+                                "names": list(e.names), "values": list(e.values),
+                                "sigmas": [x if math.isfinite(x) else None for x in e.sigmas]}
                                for e in result.estimates],
         "alarms": [{"time_s": (a.stamp_ns - result.t0_ns) / NS, "line": a.line} for a in result.alarms],
         "divergences": result.divergences,
