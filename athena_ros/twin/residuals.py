@@ -279,8 +279,8 @@ class ResidualTracker:
             s = self.stats[signal]
             suffix = "N" if unit == "N" else "Nm"
             values[f"{signal}_count"] = str(s.count)
-            values[f"{signal}_mean_{suffix}"] = f"{s.mean:.6g}"
-            values[f"{signal}_rms_{suffix}"] = f"{s.rms:.6g}"
+            values[f"{signal}_mean_{suffix}"] = f"{s.mean:.6g}" if s.count else "none"
+            values[f"{signal}_rms_{suffix}"] = f"{s.rms:.6g}" if s.count else "none"
             values[f"{signal}_max_abs_{suffix}"] = f"{s.max_abs:.6g}"
             values[f"{signal}_threshold_{suffix}"] = f"{self.settings.threshold(signal):g}"
             last = self.last.get(signal)
