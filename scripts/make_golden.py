@@ -248,6 +248,14 @@ def compare(golden: dict[str, np.ndarray], new: dict[str, np.ndarray]) -> list[s
         if g.size == 0:
             continue
         g64, n64 = g.astype(float), n.astype(float)
+        gaps = np.isnan(g64)  # profiles of a string whose node count changes (payout): NaN where no node is
+        if gaps.any():
+            if not np.array_equal(gaps, np.isnan(n64)):
+                problems.append(f"{key}: the NaN entries (no node there) differ")
+                continue
+            g64, n64 = g64[~gaps], n64[~gaps]
+            if g64.size == 0:
+                continue
         span = float(np.ptp(g64)) if key not in ("event_time", "time") else 0.0
         scale = span if span > 0 else max(float(np.max(np.abs(g64))), 1.0)
         error = float(np.max(np.abs(n64 - g64)))

@@ -1176,7 +1176,7 @@ class Engine:
             converged=bool(s[kernel.S_CONV]),
             top_drive_mode=(TopDriveMode.TORQUE_LIMIT if s[kernel.S_TD_LIMIT] else TopDriveMode.SPEED).value,
             buckling=self.contact.buckling_state(tension),
-            probe_nodes=self.probe_nodes,
+            probe_nodes=dict(self.probe_nodes),  # a copy: splits and merges renumber the nodes
             tension_at_node=tension_at_node,
             torque_at_node=torque_at_node,
             bottom_held=not math.isnan(s[kernel.S_BOT_AX]) and not s[kernel.S_TD_DOWN],
