@@ -142,6 +142,12 @@ def main(argv: list[str] | None = None) -> int:
             peer.wait_until(lambda: len(diagnostics) >= windows, args.seconds + 60.0, "diagnostics", every=publish)
             cpu1, wall1 = cpu_seconds(twin.proc.pid), time.monotonic()
             assert twin.running, twin.output()
+            # another twin on this domain (a test elsewhere that picked the same id) would mix its windows in
+            others = peer.node.count_publishers(topics.DIAGNOSTICS.name) - 1
+    if others > 0 or wall1 - wall0 < 0.75 * windows:  # 1 Hz windows: more of them than seconds came
+        print(f"athena_twin bench: {others} other /diagnostics publisher(s) on domain {domain}: the windows would "
+              "mix; run again (or pick --domain-id)", file=sys.stderr)
+        return 1
     timing = [diagnostic_values(m, "athena_twin: timing") for _, m in diagnostics[2:windows]]
     rows = [t for t in timing if t is not None and "real_time_factor" in t]  # windows of a started model
     if not rows:
