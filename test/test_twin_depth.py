@@ -16,7 +16,7 @@ from athena_ros.errors import InputError
 from athena_ros.model.config import SectionKind
 from athena_ros.twin import params, topics
 from athena_ros.twin.core import NS, InputKind, TwinCore, TwinSettings
-from athena_ros.twin.depth import APPROACHING_TD, NEAR_SURFACE, DepthAlarmSettings
+from athena_ros.twin.depth import APPROACHING_TD, NEAR_SURFACE, PULLED_OUT, DepthAlarmSettings
 from athena_ros.twin.messages import sample_messages
 
 T0 = 1_000 * NS
@@ -183,3 +183,24 @@ def test_replay_writes_string_md_for_each_topology(tmp_path) -> None:  # type: i
             assert len(m.value.data) == current
     tool = [m.value.data for m in messages if m.topic == topics.DOWNHOLE_MD.bag_name]
     assert tool[-1] - tool[0] == pytest.approx(30.0, abs=0.2)
+
+
+def test_pulling_out_past_the_top_section_holds_the_surface_with_an_alarm() -> None:
+    """A 30 m cable and tool pulled out at 5 m/s for 10 s (50 m, past the 30 m of cable in the hole):
+    offline that ends the run (PulledOutError); live the core raises PULLED OUT, holds the surface
+    and goes on: model time reaches the clock, the tool stays in the hole (MD > 0) within the
+    top section's length of where it began, and running back in moves it down again."""
+    short = (cable(30.0, name="cable"), tube(SectionKind.TOOL, TOOL_LENGTH, 3.5 * INCH, 1.5 * INCH,
+                                              weight=300.0 * LBF, name="tool"))
+    scenario = make_scenario(short, depth=1000.0, element_length=3.0, duration=1.0)
+    core = TwinCore(scenario, TwinSettings(dt=1e-3, max_lag=60.0))
+    core.start(T0)
+    start = core.pop_samples()[0].tool_md
+    _drive(core, InputKind.WINCH_VELOCITY, [-5.0] * 100)
+    assert core.model_stamp_ns == T0 + 10 * NS
+    assert _codes(core).get(PULLED_OUT) is True
+    assert "pulled out" in core.active_alarms[PULLED_OUT]
+    held = core.pop_samples()[-1].tool_md
+    assert 0.0 < held < start and start - held <= 30.0 + 0.5
+    _drive(core, InputKind.WINCH_VELOCITY, [2.0] * 20)
+    assert core.pop_samples()[-1].tool_md > held + 3.0

@@ -93,14 +93,14 @@ import numpy as np
 
 import athena_ros.depth as depth
 from athena_ros import limits
-from athena_ros.errors import ConvergenceError, InputError
+from athena_ros.errors import ConvergenceError, InputError, PulledOutError
 from athena_ros.model import si
 from athena_ros.model.config import Scenario, SectionKind
 from athena_ros.model.engine import Engine, Event, Snapshot, SurfaceCommand
 from athena_ros.run import NS, Cadence, Run, Sample, StepResult
 from athena_ros.twin import fastcheck, topics
 from athena_ros.twin.calibration import CalibrationSettings, Estimate, LiveCalibrator, applicable, friction_with
-from athena_ros.twin.depth import DepthAlarms, DepthAlarmSettings, node_caches, payout, topology_changed
+from athena_ros.twin.depth import PULLED_OUT, DepthAlarms, DepthAlarmSettings, node_caches, payout, topology_changed
 from athena_ros.twin.diagnostics import DiagnosticEntry
 from athena_ros.twin.residuals import Residual, ResidualSettings, ResidualTracker
 from athena_ros.twin.topics import TopicSpec
@@ -923,7 +923,10 @@ class TwinCore:
         start_ns = self.model_stamp_ns
         self._apply_pending(start_ns)
         command = self.command(start_ns)
-        step = self._run.step(self._dt, command, time=(self._steps + 1) * self._dt)
+        try:
+            step = self._run.step(self._dt, command, time=(self._steps + 1) * self._dt)
+        except PulledOutError as err:  # raised before the step: the state is intact
+            step = self._pulled_out(err, command)
         self._note_events(step.events)
         if step.error is not None:
             self._diverged(step.error, step)
@@ -1029,6 +1032,13 @@ class TwinCore:
         if set_ratio:
             self.load_ratio = ratio
         return True
+
+    def _pulled_out(self, err: PulledOutError, command: SurfaceCommand) -> StepResult:
+        """The command would pull the string out past its top section: ``PULLED OUT`` alarm and the step
+        taken with the surface held where it is (twin/depth.py; offline this ends the run, exit 1)."""
+        self._raise_alarm(PULLED_OUT, f"{err}; the surface is held where it is until the motion reverses")
+        return self._run.step(self._dt, SurfaceCommand(rotary_speed=command.rotary_speed),
+                              time=(self._steps + 1) * self._dt)
 
     def _note_events(self, events: list[Event]) -> None:
         """Keep a step's engine events in the bounded :attr:`recent_events` (the run drained them)."""

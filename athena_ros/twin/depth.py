@@ -6,7 +6,9 @@ No rclpy.  :class:`~athena_ros.twin.core.TwinCore` calls into this module from t
   ``downhole/md``): ``APPROACHING TD`` while running in with the tool within ``td_alarm_distance``
   of TD (the well's ``depth``: the hole bottom a tool sets down on), and ``TOOL NEAR SURFACE`` while
   pulling out with its MD within ``surface_alarm_distance`` of the surface (slow the winch before the
-  tool reaches the sheave / the stripper).  Both are raised when the condition starts and cleared
+  tool reaches the sheave / the stripper).  ``PULLED OUT``: a command that would pull the string
+  out past its top section (offline: the run ends, exit 1) is not taken live: the core raises the
+  alarm and steps with the surface held where it is, until the motion reverses.  Both are raised when the condition starts and cleared
   ``alarm_clear_hold`` s of model time after it ends, as the load alarms are; a distance of 0
   switches its alarm off.  Defaults: 30 m (≈ 100 ft, the usual "slow down" mark above TD for a
   wireline or CT run) and 60 m (≈ 200 ft, the usual slow-down depth when pulling a tool out).
@@ -42,6 +44,9 @@ STOPPED = 1e-6
 
 APPROACHING_TD = "APPROACHING TD"
 NEAR_SURFACE = "TOOL NEAR SURFACE"
+#: The live command would pull the string out past its top section (the engine's ``pulled_out``,
+#: :class:`~athena_ros.errors.PulledOutError`): the twin holds the surface instead of ending the run.
+PULLED_OUT = "PULLED OUT"
 
 
 @dataclass(frozen=True, kw_only=True)
