@@ -189,52 +189,48 @@ def test_residual_statistics_equal_between_replay_and_twin_core(bags_made: dict[
 
 @pytest.mark.ros
 def test_node_publishes_residuals_and_raises_the_deviation_alarm(tmp_path: Path) -> None:
-    """The live node (a real process, its own DDS domain): a constant measured hook load M, 5 kN above the
-    cable's first predicted weight on the pickup well (no motion input: the surface is held), gives
-    residuals r = M − p on surface/hookload/residual with p a value the node predicted
-    (surface/hookload/predicted, within the range it published), their statistics in /diagnostics, and
-    (threshold 1 kN, hold 0.2 s) the DEVIATION alarm on ``alarms``.  Waits on conditions with deadlines,
-    never fixed sleeps."""
+    """The live node (a real process, its own DDS domain) on the cable pickup well: a cable carries no
+    torque, so surface/torque/predicted is 0 and a measured surface torque of 2 kN·m must come back as
+    residuals of exactly +2 kN·m on surface/torque/residual, their statistics in /diagnostics, and
+    (threshold 500 N·m, hold 0.2 s) the DEVIATION alarm on ``alarms``.  (The hook load is compared the
+    same way; its prediction moves with the string, so the exact case is the torque.)  Waits on
+    conditions with deadlines, never fixed sleeps."""
     from domain_coordinator import domain_id
 
     from athena_ros.ros.testing import RosPeer, TwinProcess, diagnostic_values
     from athena_ros.twin import topics
 
     startup = 60.0
+    measured = 2000.0
     scenario = ROOT / "test" / "data" / "bags" / "scenarios" / "cable_pickup.yaml"
     params_file = tmp_path / "params.yaml"
     params_file.write_text(
         "athena_twin:\n  ros__parameters:\n"
         f"    scenario: {scenario}\n    dt: 0.001\n    publish_rate: 50.0\n    record: false\n"
-        "    residual_threshold_hookload: 1000.0\n    residual_hold: 0.2\n", encoding="utf-8")
+        "    residual_threshold_torque: 500.0\n    residual_hold: 0.2\n", encoding="utf-8")
     with domain_id() as free, TwinProcess(int(free), {}, params_file=params_file, log=tmp_path / "twin.log") as twin, \
             RosPeer(int(free)) as peer:
-        residuals = peer.subscribe(topics.HOOKLOAD_RESIDUAL)
-        predicted = peer.subscribe(topics.HOOKLOAD_PREDICTED)
+        residuals = peer.subscribe(topics.TORQUE_RESIDUAL)
+        predicted = peer.subscribe(topics.TORQUE_PREDICTED)
         alarms = peer.subscribe(topics.ALARMS)
         diagnostics = peer.subscribe(topics.DIAGNOSTICS)
-        peer.wait_for_subscribers([topics.HOOKLOAD_MEASURED], startup)
-        peer.wait_until(lambda: len(predicted) > 0, startup, "surface/hookload/predicted")
-        weight = float(predicted[-1][1].data)  # at rest: the cable's weight (no motion input: surface held)
-        measured = weight + 5000.0
+        peer.wait_for_subscribers([topics.TORQUE_MEASURED], startup)
+        peer.wait_until(lambda: len(predicted) > 0, startup, "surface/torque/predicted")
 
-        def counted() -> int:
+        def counted() -> tuple[int, float]:
             for _, msg in reversed(diagnostics):
                 values = diagnostic_values(msg, "athena_twin: residuals")
-                if values is not None:
-                    return int(values["hookload_count"])
-            return 0
+                if values is not None and values["torque_count"] != "0":
+                    return int(values["torque_count"]), float(values["torque_mean_Nm"])
+            return 0, 0.0
 
-        peer.wait_until(lambda: len(residuals) >= 20 and counted() >= 20 and any(
-            "ALARM DEVIATION surface/hookload" in m.data for _, m in alarms), 30.0,
+        peer.wait_until(lambda: len(residuals) >= 20 and counted()[0] >= 20 and any(
+            "ALARM DEVIATION surface/torque" in m.data for _, m in alarms), 30.0,
             "residuals, their statistics and the deviation alarm",
-            every=lambda: peer.publish_float(topics.HOOKLOAD_MEASURED, measured), period=0.05)
+            every=lambda: peer.publish_float(topics.TORQUE_MEASURED, measured), period=0.05)
         assert twin.running, twin.output()
-        values = [float(m.data) for _, m in residuals]
-        seen = [float(m.data) for _, m in predicted]
-        low, high = min(seen), max(seen)
-        tolerance = 1e-6 * weight  # a reading meets the state at its own time, between two published samples
-        assert all(low - tolerance <= measured - r <= high + tolerance for r in values), (values[:5], low, high)
-        assert all(r > 1000.0 for r in values)  # beyond the threshold: hence the alarm
-        line = next(m.data for _, m in alarms if "ALARM DEVIATION surface/hookload" in m.data)
-        assert "residual_threshold_hookload" in line
+        assert all(float(m.data) == 0.0 for _, m in predicted)
+        assert [float(m.data) for _, m in residuals] == [measured] * len(residuals)
+        assert counted()[1] == pytest.approx(measured, rel=1e-9)
+        line = next(m.data for _, m in alarms if "ALARM DEVIATION surface/torque" in m.data)
+        assert "residual_threshold_torque" in line and "+2000 N*m" in line
