@@ -35,7 +35,7 @@ surface:
                ["1352.8 s", "250 ft/min"], ["1870.8 s", "250 ft/min"], ["1880.8 s", "0 ft/min"], ["1940.8 s", "0 ft/min"],
                ["1950.8 s", "-250 ft/min"], ["2468.8 s", "-250 ft/min"], ["2478.8 s", "0 ft/min"], ["2538.8 s", "0 ft/min"],
                ["2548.8 s", "-250 ft/min"], ["3138.8 s", "-250 ft/min"], ["3148.8 s", "0 ft/min"], ["3208.8 s", "0 ft/min"],
-               ["3218.8 s", "-250 ft/min"], ["3801.6 s", "-250 ft/min"], ["3811.6 s", "0 ft/min"], ["3871.6 s", "0 ft/min"]]
+               ["3218.8 s", "-250 ft/min"], ["3801.6 s", "-250 ft/min"], ["3811.6 s", "0 ft/min"], ["3872 s", "0 ft/min"]]
 friction:
   dynamic: 0.25
 initial: rest
@@ -43,5 +43,5 @@ solver:
   element_length: "100 ft"
   dt: "20 ms"
   scheme: simple
-  duration: "3871.6 s"
+  duration: "3872 s"
   output_interval: "2 s"
