@@ -100,6 +100,30 @@ def test_refresh_is_the_set_up_law_at_the_current_depths() -> None:
     np.testing.assert_allclose(engine.contact.normal_force(tension), contact.normal_force(tension), rtol=1e-12)
 
 
+def test_set_friction_takes_the_current_depths_and_a_refresh_keeps_it() -> None:
+    """Engine.set_friction (live calibration) with cased/open-hole intervals: each node's factors are those
+    of the hole it is in now, and later refreshes keep the new factors (not the scenario's)."""
+    scenario = Scenario(
+        name="slant, cased and open hole",
+        well=_s_well(),
+        string=(Section(kind=SectionKind.PIPE, length=4000.0 * FT, od=5.0 * IN, id=4.276 * IN),),
+        solver=SolverSpec(element_length=100.0 * FT, dt=1e-3, duration=1.0),
+        friction=FrictionSpec(dynamic=0.25, intervals=(FrictionInterval(start=0.0, end=3000.0 * FT, dynamic=0.15),)),
+    )
+    engine = Engine(scenario)
+    u = engine._nodes[kernel.R_U + engine._index[kernel.I_RING_U]]
+    u += 555.0 * FT
+    engine.refresh_geometry()
+    calibrated = FrictionSpec(dynamic=0.3, intervals=(FrictionInterval(start=0.0, end=3000.0 * FT, dynamic=0.2),))
+    engine.set_friction(calibrated)
+    md = current_node_md(engine)
+    expected, _ = node_factors(replace(engine.mesh, node_md=md), calibrated)
+    np.testing.assert_allclose(engine._nodes[kernel.R_MU_D], expected, rtol=1e-14)
+    assert expected.min() == pytest.approx(0.2) and expected.max() == pytest.approx(0.3)
+    engine.refresh_geometry()
+    np.testing.assert_allclose(engine._nodes[kernel.R_MU_D], expected, rtol=1e-14)
+
+
 def _slant_run_in(element: float, dt: float, scheme: SchemeName) -> Scenario:
     return Scenario(
         name="pipe run into a slant well",

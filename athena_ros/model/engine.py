@@ -454,6 +454,10 @@ class Engine:
         self._nodes[kernel.R_SRATIO] = self.static_ratio
         self._scalars[kernel.P_MU_S] = self.mu_static
         self._scalars[kernel.P_VSTICK] = self.sticking_velocity
+        # Issue 10: intervals are fixed in the hole: each node takes those of its current depth (geometry_update).
+        self._geometry_follower.set_friction(friction)
+        if friction.intervals:
+            self.refresh_geometry()
 
     def pop_events(self) -> list[Event]:
         """The events (:class:`Event`) recorded since the last call, oldest first, and forget them.

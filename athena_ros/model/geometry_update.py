@@ -83,7 +83,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from athena_ros.model import kernel
-from athena_ros.model.config import SectionKind
+from athena_ros.model.config import FrictionSpec, SectionKind
 from athena_ros.model.contact import ContactModel
 from athena_ros.model.friction import pieces as friction_pieces
 
@@ -341,10 +341,15 @@ class GeometryFollower:
         self._st_md = np.ascontiguousarray(path.survey.md, dtype=np.float64)
         self._st_t = np.ascontiguousarray(path.station_tangent, dtype=np.float64)
         self._st_b = np.ascontiguousarray(path.station_dogleg, dtype=np.float64)
-        friction = engine.scenario.friction
+        self.set_friction(engine.scenario.friction)
+        self._bind(engine)
+
+    def set_friction(self, friction: FrictionSpec | None) -> None:
+        """The friction factors a refresh puts on the nodes from now on (``Engine.set_friction``): with
+        ``friction.intervals`` (fixed in the hole) each node's from its current depth, without them the
+        engine's rows are left as they are (the same factor everywhere: depth does not matter)."""
         rows = friction_pieces(friction) if friction is not None and friction.intervals else []
         self._friction = np.array(rows, dtype=np.float64).reshape(-1, 4)
-        self._bind(engine)
 
     def _bind(self, engine: Engine) -> None:
         """The per-node constants of the engine's mesh now (again after a change of the node count)."""
