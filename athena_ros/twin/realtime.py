@@ -1,10 +1,11 @@
 """The live node's real-time machinery: a tick thread with its own sleep, and a recorder thread (no rclpy).
 
 Why a thread, not an rclpy timer.  At 1 kHz model rate with 1,000 elements the twin's own work per
-tick is a few hundred µs, but rclpy's executor spent more than that again per timer callback
-(it rebuilds its wait set of every subscription, event handler, service, timer and guard
-condition in Python at each wake-up): a 250 Hz timer cost about 15 % of a core before the model
-ran, and its ticks came late whenever a message callback or a bag commit ran first.  So the node
+tick is a few hundred µs, but rclpy's executor spent about as much again per wake-up (it rebuilds
+its wait set of every subscription, event handler, service, timer and guard condition in Python):
+measured with the 250 Hz timer, the node took 0.40 of a core, the tick callbacks 0.16 of it and
+the executor's wait-set code most of the rest (60 % of py-spy's samples), and ticks came late
+whenever a message callback or a bag commit ran first (docs/ros.md "Bench").  So the node
 (:mod:`athena_ros.ros.node`) ticks in a :class:`TickLoop` thread that sleeps until the next tick
 itself, and its executor only serves subscriptions, services and the 1 Hz diagnostics.
 
