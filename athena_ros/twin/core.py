@@ -100,7 +100,15 @@ from athena_ros.model.engine import Engine, Event, Snapshot, SurfaceCommand
 from athena_ros.run import NS, Cadence, Run, Sample, StepResult
 from athena_ros.twin import fastcheck, topics
 from athena_ros.twin.calibration import CalibrationSettings, Estimate, LiveCalibrator, applicable, friction_with
-from athena_ros.twin.depth import PULLED_OUT, DepthAlarms, DepthAlarmSettings, node_caches, payout, topology_changed
+from athena_ros.twin.depth import (
+    PULLED_OUT,
+    DepthAlarms,
+    DepthAlarmSettings,
+    node_caches,
+    payout,
+    surface_position,
+    topology_changed,
+)
 from athena_ros.twin.diagnostics import DiagnosticEntry
 from athena_ros.twin.residuals import Residual, ResidualSettings, ResidualTracker
 from athena_ros.twin.topics import TopicSpec
@@ -824,8 +832,7 @@ class TwinCore:
         """Switching velocity ↔ depth counter: re-reference the counter so the surface does not jump."""
         self._axial_mode = kind
         if kind is InputKind.WINCH_POSITION:
-            surface = float(self.snapshot.probe("surface").displacement)
-            self._position_offset = surface - value
+            self._position_offset = surface_position(self.engine, self.snapshot) - value
 
     def _age_ns(self, kind: InputKind, at_ns: int) -> int | None:
         stamp = self._inputs[kind].stamp_ns

@@ -32,7 +32,7 @@ import numpy as np
 import athena_ros.depth as depth
 from athena_ros.errors import InputError
 from athena_ros.model.config import Scenario, SectionKind
-from athena_ros.model.engine import Engine
+from athena_ros.model.engine import Engine, Snapshot
 
 #: Defaults of the alarm distances, m (module docstring).
 TD_ALARM_DISTANCE = 30.0
@@ -92,6 +92,16 @@ class DepthAlarms:
             out.append((NEAR_SURFACE, f"pulling out: tool at {tool_md:.1f} m MD, within surface_alarm_distance "
                                       f"{settings.surface_distance:g} m of the surface: slow down"))
         return out
+
+
+def surface_position(engine: Engine, snapshot: Snapshot) -> float:
+    """Where the surface is, as ``SurfaceCommand.position`` counts it (m since t = 0, + into the hole):
+    the string paid out (``Engine.payout``, the payout engine) or the top node's displacement (a fixed
+    mesh).  A depth counter taking over from the velocity is re-referenced to it (no jump)."""
+    paid = getattr(engine, "payout", None)
+    if paid is not None:
+        return float(paid)
+    return float(snapshot.probe("surface").displacement)
 
 
 def payout(sample_length_in_hole: float, node_md: np.ndarray | None) -> float:
