@@ -153,6 +153,11 @@ def main(argv: list[str] | None = None) -> int:
     if not rows:
         print("athena_twin bench: no diagnostics window of a running model came", file=sys.stderr)
         return 1
+    model = [float(t["model_time_s"]) for t in rows]  # one node: its model time grows ~1 s a window
+    if any(not 0.0 < b - a < 5.0 for a, b in zip(model, model[1:], strict=False)):
+        print(f"athena_twin bench: the windows' model times {model[:6]}... are not one node's (another twin on "
+              f"domain {domain}?): run again with another --domain-id", file=sys.stderr)
+        return 1
     rtf = [float(t["real_time_factor"]) for t in rows]
     p99 = [float(t["lag_p99_s"]) for t in rows]
     worst = [float(t["lag_max_s"]) for t in rows]
