@@ -13,9 +13,9 @@ section, held by the surface hold spring; the material between the surface
 and that node is the *stub*, of rest length ``s`` (:attr:`Spool.stub`):
 
 * paying in ``dP`` lengthens the stub by ``dP`` and moves node 0's hold target
-  into the hole by ``dP·(1 + T₀/EA)`` (T₀ the top element's tension, the hook load
-  less node 0's half-element): material passes the sheave at that tension, so it
-  enters stretched (without the factor the stretch of all
+  into the hole by ``dP·(1 + T_s/EA)`` (T_s the tension at the surface: the top
+  element's, node 0's weight and the stub's, i.e. the static hook load): material
+  passes the sheave at that tension, so it enters stretched (without the factor the stretch of all
   string paid in would be lost and the string would sit too high by ~T·P/EA,
   a metre over 2,000 ft of cable); pulling out (``dP < 0``) does the reverse
   and the stub goes negative (node 0 above the surface);
@@ -185,7 +185,7 @@ class Spool:
         #: The along-hole share of the weight at the surface (the stub hangs there).
         self.cos_top = float(engine.geometry.cos_inclination[0])
         self.stub_weight_per_length = float(top.buoyed_weight_per_length) * self.cos_top
-        #: 1/EA of the top section: material passes the sheave stretched by T₀/EA.
+        #: 1/EA of the top section: material passes the sheave stretched by T_s/EA.
         self.compliance = 1.0 / float(top.axial_stiffness)
         self.merge_at = -math.inf
         self._merge_limit(engine)
@@ -236,9 +236,12 @@ class Spool:
             self._pulled_out(engine, payout, s.item(kernel.S_TIME) + dt)
         self.payout = payout
         self.stub += change
-        # The top element's tension, not the hook load: the same stretch to a node's weight, without the hold
-        # spring's rounding (K_hold·Δu, ~0.1 N) that would couple the two arithmetics' round-off into the target.
-        tension = engine._nodes.item((kernel.R_TENSION, 0))
+        # The tension at the surface from the top element's tension, node 0's weight and the stub's (the static
+        # hook load): the hook load itself, a hold-spring reaction K_hold·Δu, carries ~0.1 N of rounding that would
+        # couple the two arithmetics' round-off into the target (fast vs exact parted by 2.5e-5 of range).
+        nodes = engine._nodes
+        tension = (nodes.item((kernel.R_TENSION, 0)) + nodes.item((kernel.R_GRAVITY, 0))
+                   + self.stub_weight_per_length * self.stub)
         return s.item(kernel.S_SURF_POS) + change * (1.0 + tension * self.compliance)
 
     def _pulled_out(self, engine: Engine, payout: float, t: float) -> None:
