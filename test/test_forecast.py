@@ -290,7 +290,8 @@ def test_the_live_forecaster_under_hold_is_the_twin_stepped_on_with_the_same_inp
     assert 0 < result.jar_fire_in < 2.0
 
 
-def test_the_live_forecast_forks_at_a_tick_and_hands_back_the_result_of_its_thread() -> None:
+@pytest.mark.parametrize("worker", ["process", "thread"])
+def test_the_live_forecast_forks_at_a_tick_and_hands_back_the_result_of_its_worker(worker: str) -> None:
     """LiveForecast: due by model time, the fork taken at the tick (the twin steps on meanwhile), the
     result stamped with the tick's model time and equal to a Forecaster run on a fork made there; the
     safe working load is the core's parameter at the tick."""
@@ -300,7 +301,7 @@ def test_the_live_forecast_forks_at_a_tick_and_hands_back_the_result_of_its_thre
     core.start(0)
     core.receive(InputKind.WINCH_VELOCITY, -60 * FOOT / MINUTE, 0)
     core.advance_to(round(0.5 * NS), skip=False)
-    live = LiveForecast(scenario, dt=1e-3, rate=2.0, horizon=2.0)
+    live = LiveForecast(scenario, dt=1e-3, rate=2.0, horizon=2.0, worker=worker)
     try:
         stamp = core.model_stamp_ns
         reference = Forecaster(dt=1e-3, horizon=2.0, downhole_node=core.downhole_node,
@@ -311,7 +312,7 @@ def test_the_live_forecast_forks_at_a_tick_and_hands_back_the_result_of_its_thre
         assert live.wait(60.0), "the forecast ends"
         taken = live.take()
         assert taken is not None and live.take() is None
-        assert taken[0] == stamp and live.completed == 1 and live.failures == 0
+        assert taken[0] == stamp and live.completed == 1 and live.failures == 0, live.last_error
         result = taken[1]
         np.testing.assert_array_equal(result.hookload, reference.hookload)
         assert result.jar_fire_time == reference.jar_fire_time is not None
@@ -322,7 +323,9 @@ def test_the_live_forecast_forks_at_a_tick_and_hands_back_the_result_of_its_thre
         assert live.wait(60.0)
     finally:
         live.close()
-    assert not live._thread.is_alive()
+    core.advance_to(round(1.5 * NS), skip=False)
+    with pytest.raises(RuntimeError, match="shutdown"):
+        live.tick(core)  # closed: no worker takes it
 
 
 def test_series_label_round_trip_and_downhole_node() -> None:

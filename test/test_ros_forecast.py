@@ -76,6 +76,8 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, object]]
                     clock["ns"] += round(CLOCK_STEP * NS)
                 peer.publish_clock(clock["ns"])
 
+            # the first forecast (at model time 0) comes once the worker process has its compiled kernel
+            peer.wait_until(lambda: len(hookload) > 0, 300.0, "the first forecast", every=drive)
             end = T0 + round(4.2 * NS)
             peer.wait_until(lambda: clock["ns"] >= end, 240.0, "4 s of model time", every=drive)
             count = len(hookload)

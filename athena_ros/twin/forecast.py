@@ -21,8 +21,9 @@ ahead under a surface command and returns a :class:`ForecastResult`:
 The projection runs the engine's own step (``Engine.step``, the compiled ``nogil`` kernel), so a
 forecast under the motion that then really happens is the run itself, bit for bit
 (test_forecast.py).  The live node (:mod:`athena_ros.ros.node`) forks at a tick and runs the
-forecast in a background thread under :func:`hold_command` (the current inputs held); the kernel
-releases the GIL, so the live loop keeps stepping meanwhile.  ``athena forecast``
+forecast under :func:`hold_command` (the current inputs held) in a background worker
+(:class:`LiveForecast`: a process at a lower CPU priority by default, or a thread), so the live
+loop keeps stepping meanwhile.  ``athena forecast``
 (:mod:`athena_ros.forecast`) projects a scenario offline and writes simulate's layout.
 
 Assumptions about the surface (the offline verb offers all three; the node uses ``hold``):
@@ -36,11 +37,12 @@ Assumptions about the surface (the offline verb offers all three; the node uses 
 
 from __future__ import annotations
 
+import contextlib
 import math
-import queue
-import threading
 import time as wallclock
 from collections.abc import Callable, Iterable, Mapping, Sequence
+from concurrent.futures import Executor, Future, ProcessPoolExecutor, ThreadPoolExecutor
+from concurrent.futures import TimeoutError as FutureTimeout
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, NamedTuple
 
@@ -462,43 +464,87 @@ def forecast_messages(result: ForecastResult, make: ForecastMessages) -> list[tu
     ]
 
 
+#: Nice increment of the forecast's worker process: the live node's own threads get the CPU first.
+WORKER_NICE = 10
+
+
+def _worker_setup() -> None:
+    """In the forecast's worker process: a lower CPU priority, and Ctrl-C (sent to the whole process
+    group) left to the node, which stops the worker itself."""
+    import os
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    with contextlib.suppress(OSError):
+        os.nice(WORKER_NICE)
+
+
+def warm_up(scenario: Scenario, dt: float) -> None:
+    """First job of a worker process: one step of the scenario's engine, so that the compiled kernel is
+    loaded (or compiled) before the first forecast, not during it."""
+    Engine(scenario).step(dt, SurfaceCommand())
+
+
+def run_job(engine: Engine, start: float, command: SurfaceCommand, node: int, swl: float | None, dt: float,
+            horizon: float) -> ForecastResult:
+    """One live forecast (in the worker thread or process): :class:`Forecaster` on ``engine`` (a fork)."""
+    limits = LoadLimits.of(engine.scenario, engine, safe_working_load=swl)
+    return Forecaster(dt=dt, horizon=horizon, downhole_node=node, limits=limits).run(
+        engine, start_time=start, command=command)
+
+
 class LiveForecast:
     """The node's forecast beside the live loop (``forecast_rate`` > 0, ``forecast_horizon``).
 
     Every ``1/rate`` s of *model* time, at a tick, :meth:`tick` forks the twin's engine (between two
-    steps, in the executor's thread: ~0.5 ms) and hands the fork with :func:`hold_command` of the
-    current inputs to one worker thread, which runs the :class:`Forecaster` (the kernel is ``nogil``:
-    the live loop keeps stepping meanwhile).  A later tick :meth:`take` s the finished result, with
-    the ROS stamp of the state it started from, for the node to publish.  A forecast still running
-    when the next is due makes that one skipped (counted): the live loop never waits.  Scheduling by
-    model time makes a sim-time run publish one forecast per ``1/rate`` s of its clock.
+    steps, in the thread that steps it: ~1 ms) and hands the fork with :func:`hold_command` of the
+    current inputs to the worker, which runs the :class:`Forecaster`.  A later tick :meth:`take` s
+    the finished result, with the ROS stamp of the state it started from, for the node to publish.
+    A forecast still running when the next is due makes that one skipped (counted): the live loop
+    never waits.  Scheduling by model time makes a sim-time run publish one forecast per ``1/rate`` s
+    of its clock.
+
+    ``worker``: ``"process"`` (the node's default) runs the forecasts in one worker process at a
+    lower CPU priority (:data:`WORKER_NICE`; the fork is pickled to it, ~0.5 MB and a few ms for
+    1,000 elements, in the pool's own feeder thread): the live loop shares neither the GIL nor, on a
+    busy machine, its CPU priority with the forecast.  ``"thread"`` runs them in a thread of this
+    process (the kernel is ``nogil``, but the forecaster's Python between steps holds the GIL, and a
+    worker descheduled while it holds it delays the live loop: measured on a loaded 2-core machine,
+    docs/forecast.md).
     """
 
     def __init__(self, scenario: Scenario, *, dt: float, rate: float, horizon: float,
-                 safe_working_load: float | None = None) -> None:
+                 safe_working_load: float | None = None, worker: str = "process") -> None:
         if not (rate > 0 and horizon > 0):
             msg = "LiveForecast: rate and horizon must be positive"
+            raise ValueError(msg)
+        if worker not in ("process", "thread"):
+            msg = f"LiveForecast: worker must be 'process' or 'thread', got {worker!r}"
             raise ValueError(msg)
         self.scenario = scenario
         self.dt = float(dt)
         self.period = 1.0 / float(rate)
         self.horizon = float(horizon)
         self.safe_working_load = safe_working_load
+        self.worker = worker
         self.started = 0
         self.completed = 0
         self.skipped = 0
-        self.last_wall = 0.0  # s of wall time the last forecast took
         self.failures = 0  # forecasts that raised (``last_error`` says why); the worker goes on
         self.last_error = ""
+        self.last_wall = 0.0  # s of wall time the last forecast took
         self._next = 0.0  # model time of the next forecast
-        self._busy = False
-        self._result: tuple[int, ForecastResult] | None = None
-        self._lock = threading.Lock()
-        self._finished = threading.Event()  # set when a forecast ends (done or failed); cleared by tick
-        self._jobs: queue.Queue[tuple[int, Engine, float, SurfaceCommand, int, float | None] | None] = \
-            queue.Queue(maxsize=1)
-        self._thread = threading.Thread(target=self._work, name="athena-forecast", daemon=True)
-        self._thread.start()
+        self._stamp = 0
+        self._taken = True
+        if worker == "process":
+            import multiprocessing
+
+            self._pool: Executor = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"),
+                                                       initializer=_worker_setup)
+            self._pool.submit(warm_up, scenario, self.dt)  # queued before the first forecast
+        else:
+            self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="athena-forecast")
+        self._future: Future[ForecastResult] | None = None
 
     @classmethod
     def from_params(cls, values: Mapping[str, object], scenario: Scenario, settings: TwinSettings) -> LiveForecast | None:
@@ -510,60 +556,58 @@ class LiveForecast:
         return cls(scenario, dt=settings.dt_ns / 1e9, rate=rate, horizon=horizon,
                    safe_working_load=settings.safe_working_load)
 
+    @property
+    def busy(self) -> bool:
+        """A forecast is running (or finished and not yet taken)."""
+        return self._future is not None and (not self._future.done() or not self._taken)
+
     def tick(self, core: TwinCore) -> bool:
         """Start a forecast if one is due and none is running; True when one was started."""
         now = core.model_time
         if not core.started or now < self._next - 1e-9:
             return False
         self._next = now + self.period
-        if self._busy:
+        if self._future is not None and not self._future.done():
             self.skipped += 1
             return False
         engine = core.engine.fork()
         node = int(getattr(core, "downhole_node", downhole_node_of(self.scenario, engine)))
-        self._busy = True
-        self._finished.clear()
-        self.started += 1
         swl = core.settings.safe_working_load  # the parameter now: a run-time change counts from the next one
-        self._jobs.put((core.model_stamp_ns, engine, now, hold_command(core), node, swl))
+        self.started += 1
+        self._stamp = core.model_stamp_ns
+        self._taken = False
+        self._future = self._pool.submit(run_job, engine, now, hold_command(core), node, swl, self.dt, self.horizon)
         return True
 
     def take(self) -> tuple[int, ForecastResult] | None:
         """The forecast finished since the last call: (ROS stamp of its start, result), or None."""
-        with self._lock:
-            done, self._result = self._result, None
-        return done
-
-    def _work(self) -> None:
-        while True:
-            job = self._jobs.get()
-            if job is None:
-                return
-            stamp, engine, start, command, node, swl = job
-            try:
-                limits = LoadLimits.of(self.scenario, engine, safe_working_load=swl)
-                forecaster = Forecaster(dt=self.dt, horizon=self.horizon, downhole_node=node, limits=limits)
-                result = forecaster.run(engine, start_time=start, command=command)
-                with self._lock:
-                    self._result = (stamp, result)
-                    self.completed += 1
-                    self.last_wall = result.wall_seconds
-            except Exception as err:  # a bug must not stop the worker or the node: counted, the next one runs
-                self.failures += 1
-                self.last_error = f"{type(err).__name__}: {' '.join(str(err).split())}"
-            finally:
-                self._busy = False
-                self._finished.set()
+        future = self._future
+        if future is None or self._taken or not future.done():
+            return None
+        self._taken = True
+        try:
+            result = future.result()
+        except Exception as err:  # a bug must not stop the node: counted, the next one runs
+            self.failures += 1
+            self.last_error = f"{type(err).__name__}: {' '.join(str(err).split())}"
+            return None
+        self.completed += 1
+        self.last_wall = result.wall_seconds
+        return self._stamp, result
 
     def wait(self, timeout: float) -> bool:
         """Wait until the forecast started last has ended; False after ``timeout`` s (tests, shutdown)."""
-        return self._finished.wait(timeout)
+        if self._future is None:
+            return True
+        try:
+            self._future.exception(timeout)
+        except FutureTimeout:
+            return False
+        return True
 
-    def close(self, timeout: float = 5.0) -> None:
-        """Stop the worker (after the forecast it is running, if any)."""
-        if self._thread.is_alive():
-            self._jobs.put(None)
-            self._thread.join(timeout)
+    def close(self) -> None:
+        """Stop the worker (a forecast still running is abandoned)."""
+        self._pool.shutdown(wait=False, cancel_futures=True)
 
 
 def series_layout_label(step: float) -> str:
@@ -600,5 +644,6 @@ __all__: Sequence[str] = (
     "hold_command",
     "parse_series_label",
     "project",
+    "run_job",
     "series_layout_label",
 )

@@ -153,7 +153,7 @@ PARAMS: tuple[ParamSpec, ...] = (
                           "of the surface; 0 = off"),
     ParamSpec(name="forecast_rate", kind=float, default=DEFAULT_FORECAST_RATE, unit="Hz", low=0.0, high=10.0,
               description="forecasts per second of model time, each a fork of the model projected forecast_horizon "
-                          "ahead under the current inputs held, in a background thread (forecast/*); 0 = off"),
+                          "ahead under the current inputs held, in a background worker process (forecast/*); 0 = off"),
     ParamSpec(name="forecast_horizon", kind=float, default=DEFAULT_FORECAST_HORIZON, unit="s", low=1.0, high=600.0,
               description="how far ahead each forecast looks (model time)"),
     ParamSpec(name="calibration_window", kind=float, default=_CALIBRATION.window, unit="s", low=0.0, high=3600.0,
