@@ -121,7 +121,7 @@ def _compare(full: object, run: offline.ForecastRun, *, tolerance: float) -> Non
     """Every channel of every sample of the horizon against the whole run's, to ``tolerance`` of its range."""
     time = full.time  # type: ignore[attr-defined]
     result = run.result
-    inside = (time >= run.at - 1e-12) & (time <= run.at + run.horizon + 1e-12)
+    inside = (time >= run.at - 1e-12) & (time <= result.time[-1] + 1e-12)  # T' may be T less rounding
     np.testing.assert_array_equal(time[inside], result.time)
     for name, values in result.channels.items():
         expected = np.asarray(full[name])[inside]  # type: ignore[index]
@@ -253,6 +253,41 @@ def test_the_limits_pass_when_the_run_passes_them() -> None:
     (passed,) = [p for p in run.forecast.limits if p.code.startswith("MAKE-UP TORQUE")]
     assert passed.code == "MAKE-UP TORQUE drill_pipe"
     assert abs(passed.time - full.time[np.argmax(over)]) <= stall.solver.dt + 1e-12
+
+
+def test_a_moving_string_fork_and_forecast_tag_td_when_the_run_does() -> None:
+    """drill_pipe_trip_tag_td: pipe paid in at the surface (nodes enter, arrays grow), TD tagged at
+    ~121 s.  A fork taken during the run-in steps bit for bit like the original through new nodes and
+    the tag; the forecast from 100 s under the true motion is the run (td_tag at the run's time), and
+    under hold (20 ft/min, the same motion here until 124 s) it tags TD at the same step."""
+    scenario = load_scenario(SCENARIO_DIR / "drill_pipe_trip_tag_td.yaml")
+    scenario = dataclasses.replace(scenario, solver=dataclasses.replace(scenario.solver, duration=130.0))
+    full = simulate(scenario)
+    tags = [e.time for e in full.events if e.kind == "td_tag"]
+    assert tags and 100.0 < tags[0] < 130.0
+    run = offline.run_forecast(scenario, at=100.0, horizon=30.0, plan=offline.scenario_plan())
+    _compare(full, run, tolerance=1e-9)
+    assert run.forecast.event_time("td_tag") == tags[0]
+    held = offline.run_forecast(scenario, at=100.0, horizon=30.0, plan=offline.hold_plan())
+    assert abs(held.forecast.event_time("td_tag") - tags[0]) <= scenario.solver.dt + 1e-9
+    block = offline.forecast_block(run, offline.UnitSystem.SI)
+    assert block["td_tag_s"] == tags[0]
+
+    engine = Engine(scenario)
+    dt = scenario.solver.dt
+    for k in range(1, round(118.0 / dt) + 1):
+        engine.step(dt, surface_command(scenario, k * dt))
+    fork = engine.fork()
+    before, nodes_before = _arrays(engine), engine._nodes.shape
+    for k in range(round(118.0 / dt) + 1, round(125.0 / dt) + 1):
+        fork.step(dt, surface_command(scenario, k * dt))
+    assert _same(_arrays(engine), before)
+    assert any(e.kind == "td_tag" for e in fork.pop_events())
+    for k in range(round(118.0 / dt) + 1, round(125.0 / dt) + 1):
+        engine.step(dt, surface_command(scenario, k * dt))
+    engine.pop_events()
+    assert _same(_arrays(engine), _arrays(fork))
+    assert engine._nodes.shape == fork._nodes.shape and nodes_before[1] <= engine._nodes.shape[1]
 
 
 # --------------------------------------------------------------------------- the live forecaster
