@@ -38,4 +38,8 @@ class ConvergenceError(AthenaError):
 
 
 class PulledOutError(AthenaError):
-    """The surface pulled the string out of the hole past its top section (model.md §8): the run ends (exit 1)."""
+    """The surface pulled the string out of the hole past its top section (model.md §8).
+
+    Raised by the engine before the step; ``athena simulate`` ends the run there with its outputs
+    (exit 0, a warning), the live twin raises its PULLED OUT alarm.
+    """

@@ -30,6 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 import athena_ros.depth as depth
+from athena_ros.errors import PulledOutError
 from athena_ros.model.config import Scenario
 from athena_ros.model.engine import Engine, Event, Snapshot, SurfaceCommand
 from athena_ros.model.timeline import profile_integral, profile_value, step_times
@@ -286,15 +287,21 @@ def simulate(
         if t <= start_time + START_SLACK * dt:
             continue
         final = t >= solver.duration and t > sampler.rows[-1].time
-        step = run.step(dt, surface_command(scenario, t), time=t, final=final)
+        try:
+            step = run.step(dt, surface_command(scenario, t), time=t, final=final)
+        except PulledOutError:
+            # The engine refused a step that would pull the string out past its top section
+            # (model.md §8): the run ends at the last state in the hole, its outputs complete to there,
+            # with the ``pulled_out`` event and a warning (a user's job ending, not a failure: exit 0).
+            events.extend(run.engine.pop_events())
+            if sampler.rows[-1].time < run.time:
+                record(run.time)
+            break
         if step.error is not None:
             raise step.error
         events.extend(step.events)
-        pulled_out = any(e.kind == PULLED_OUT for e in step.events)
-        if step.due or pulled_out:
+        if step.due:
             record(t)
-        if pulled_out:  # the string left the hole: the run ends here (model.md §8)
-            break
         if progress is not None:
             now = wallclock.perf_counter()
             if now - last_report > PROGRESS_INTERVAL:

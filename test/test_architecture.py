@@ -61,7 +61,7 @@ def _imports(path: Path) -> set[str]:
     own = _module_name(path)
     package = own if path.name == "__init__.py" else own.rsplit(".", 1)[0]
     names: set[str] = set()
-    for node in ast.walk(tree):
+    for node in ast.walk(_without_type_checking_blocks(tree)):
         if isinstance(node, ast.Import):
             names.update(alias.name for alias in node.names)
         elif isinstance(node, ast.ImportFrom):
@@ -72,6 +72,20 @@ def _imports(path: Path) -> set[str]:
             names.add(base)
             names.update(f"{base}.{alias.name}" for alias in node.names)
     return names
+
+
+def _without_type_checking_blocks(tree: ast.Module) -> ast.Module:
+    """The module without its ``if TYPE_CHECKING:`` bodies: names imported for annotations only are
+    never imported at run time, so they make no import cycle (the cycle test is about what runs)."""
+    class Strip(ast.NodeTransformer):
+        def visit_If(self, node: ast.If) -> ast.AST | None:
+            test = node.test
+            name = test.id if isinstance(test, ast.Name) else test.attr if isinstance(test, ast.Attribute) else ""
+            if name == "TYPE_CHECKING":
+                return None if not node.orelse else ast.If(test=node.test, body=[ast.Pass()], orelse=node.orelse)
+            return self.generic_visit(node)
+
+    return Strip().visit(tree)  # type: ignore[no-any-return]
 
 
 def _internal_graph() -> dict[str, set[str]]:

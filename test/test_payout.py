@@ -15,11 +15,13 @@ Analytic cases:
   tool stuck after 2,000 ft more cable is in the hole, picked up at 300 ft/min,
   sees the tension step arrive after ``L(t)/C`` (C = sqrt(EA/m')), not ``L(0)/C``,
   at two meshes, steps and both schemes.
-* **Pull-out** past the top section: the ``pulled_out`` event and a one-line exit 1.
+* **Pull-out** past the top section: the engine's ``pulled_out`` event and error; ``athena simulate``
+  ends there with its outputs and a one-line warning.
 """
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import replace
 from pathlib import Path
@@ -263,7 +265,13 @@ def test_pulled_out_event_and_error() -> None:
     assert engine.length_in_hole >= 30 * si.FOOT - 1e-9  # the tool is still in; the run stopped before
 
 
-def test_pulled_out_cli_exit_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_pulled_out_ends_the_simulation_with_its_event(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``athena simulate`` of a pull past the top section: the run ends at the last state in the hole.
+
+    110 ft of string pulled at 600 ft/min (10 ft/s): the 100 ft cable is out after 10 s.  The outputs
+    are complete up to there (exit 0), ``summary.json`` carries the ``pulled_out`` event and the
+    warning, and stderr has the warning on one line.
+    """
     scenario = tmp_path / "pull_out.yaml"
     scenario.write_text(
         "name: pulled out\n"
@@ -277,11 +285,16 @@ def test_pulled_out_cli_exit_one_line(tmp_path: Path, capsys: pytest.CaptureFixt
         "solver: {element_length: '25 ft', dt: '2 ms', duration: '30 s', output_interval: '100 ms'}\n",
         encoding="utf-8",
     )
-    code = cli_main(["simulate", str(scenario), "--out", str(tmp_path / "out"), "--no-plots"])
+    out = tmp_path / "out"
+    code = cli_main(["simulate", str(scenario), "--out", str(out), "--no-plots"])
     err = capsys.readouterr().err.strip()
-    assert code == 1
+    assert code == 0
     assert len(err.splitlines()) == 1
     assert "pulled out" in err and "t = 10" in err
+    summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+    assert any("pulled out" in w for w in summary["warnings"])
+    times = np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=1, usecols=0)
+    assert 9.9 < times[-1] <= 10.0 + 1e-9  # the last state in the hole, not the 30 s asked for
 
 
 def test_section_probes_follow_their_node_and_md_probes_the_hole() -> None:

@@ -110,6 +110,7 @@ from numpy.typing import NDArray
 
 from athena_ros.errors import ConvergenceError
 from athena_ros.model import geometry_update, kernel, payout
+from athena_ros.model.commands import Event, SurfaceCommand
 from athena_ros.model.config import BottomCondition, FrictionSpec, InitialState, Scenario, SectionKind
 from athena_ros.model.contact import ContactModel, build_contact_model
 from athena_ros.model.elements import (
@@ -123,7 +124,7 @@ from athena_ros.model.elements import (
     jar_position,
 )
 from athena_ros.model.friction import node_factors
-from athena_ros.model.mesh import Mesh, build_mesh
+from athena_ros.model.mesh import Mesh, build_mesh, node_below_share
 from athena_ros.model.schemes import weights
 from athena_ros.model.timeline import profile_value
 from athena_ros.model.tridiag import solve_tridiagonal, stiffness_bands
@@ -146,21 +147,6 @@ EQUILIBRIUM_ITERATIONS = 200
 class TopDriveMode(enum.Enum):
     SPEED = "speed"
     TORQUE_LIMIT = "torque_limit"
-
-
-@dataclass(frozen=True, kw_only=True)
-class SurfaceCommand:
-    """What the surface does during one step (SI).
-
-    ``velocity`` (m/s, + into the hole) is integrated by the engine;
-    ``position`` (m, + into the hole) is the depth-counter change since t = 0;
-    neither: the surface is held where it is.  ``rotary_speed`` (rad/s, +
-    clockwise from above); None: the surface is held in rotation.
-    """
-
-    velocity: float | None = None
-    position: float | None = None
-    rotary_speed: float | None = None
 
 
 class ProbeValues(NamedTuple):
@@ -264,15 +250,6 @@ class State:
     iterations: int = 0
     converged: bool = True
     on_bottom: bool = False  # the bottom node stands on TD (held there by bottom_axial_hold; it can lift off)
-
-
-@dataclass(frozen=True, kw_only=True)
-class Event:
-    """A discrete change the step detected: jar fire/impact/re-cock, top-drive switch, bottom release."""
-
-    time: float
-    kind: str
-    detail: str
 
 
 class Engine:
@@ -379,7 +356,7 @@ class Engine:
             or scenario.bottom.condition is BottomCondition.STUCK_UNTIL
         )
         self.probe_nodes = self._probe_nodes()
-        self.below_share = _below_share(mesh)
+        self.below_share = node_below_share(mesh)
         self.events: list[Event] = []
         self._weight_cache: dict[tuple[float, float, float], FloatArray] = {}
         self._state_view: State | None = None
@@ -1202,21 +1179,6 @@ _JAR_CODES = {
 _JAR_STATES = {code: state for state, code in _JAR_CODES.items()}
 #: Distinct (dt, dt₁, dt₂) step histories whose scheme weights are kept.
 _WEIGHT_CACHE_SIZE = 64
-
-
-def _below_share(mesh: Mesh) -> FloatArray:
-    """s_i: the share of node i's lumped load that comes from its half-element below (see :func:`point_values`).
-
-    The buoyed weight of the two half-elements (their length where a weight is
-    not positive); node 0 has no half above (s₀ = 1), node n none below (s_n = 0).
-    """
-    weight = mesh.element_property("buoyed_weight_per_length") * mesh.element_length
-    length = mesh.element_length.copy()
-    half = np.where(weight > 0.0, weight, length) / 2.0
-    above = np.concatenate([[0.0], half])
-    below = np.concatenate([half, [0.0]])
-    share = below / (above + below)
-    return np.asarray(share, dtype=float)
 
 
 def point_values(top: float, element_values: FloatArray, bottom: float, below_share: FloatArray) -> FloatArray:

@@ -151,3 +151,18 @@ def build_mesh(string: tuple[Section, ...], *, element_length: float, fluid_dens
         jar_element=jar,
         accelerator_element=accelerator,
     )
+
+
+def node_below_share(mesh: Mesh) -> FloatArray:
+    """s_i: the share of node i's lumped load that comes from its half-element below (see :func:`point_values`).
+
+    The buoyed weight of the two half-elements (their length where a weight is
+    not positive); node 0 has no half above (s₀ = 1), node n none below (s_n = 0).
+    """
+    weight = mesh.element_property("buoyed_weight_per_length") * mesh.element_length
+    length = mesh.element_length.copy()
+    half = np.where(weight > 0.0, weight, length) / 2.0
+    above = np.concatenate([[0.0], half])
+    below = np.concatenate([half, [0.0]])
+    share = below / (above + below)
+    return np.asarray(share, dtype=float)

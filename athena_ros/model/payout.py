@@ -58,8 +58,9 @@ the surface cannot make the mesh flip every step.
 
 **Pull-out** (model.md §8): the top section's rest length in the hole is
 ``L_top + P``; a command that would take it below zero records the event
-``pulled_out`` and raises :class:`~athena_ros.errors.PulledOutError` (exit 1
-from the CLI, one line) before the step.  The spool itself (drum, reel, stands)
+``pulled_out`` and raises :class:`~athena_ros.errors.PulledOutError` before the step (the engine
+keeps the last state in the hole; ``athena simulate`` ends the run there, writes its outputs and a
+one-line warning, exit 0; the live twin raises a PULLED OUT alarm and holds the surface).  The spool itself (drum, reel, stands)
 is unlimited: any payout of the top section's material is allowed.
 
 **Why not the spec-literal form** (the top element's rest length and stiffness
@@ -92,12 +93,13 @@ from numpy.typing import NDArray
 
 from athena_ros.errors import PulledOutError
 from athena_ros.model import kernel
+from athena_ros.model.commands import Event, SurfaceCommand
 from athena_ros.model.contact import ContactModel
-from athena_ros.model.mesh import Mesh
+from athena_ros.model.mesh import Mesh, node_below_share
 from athena_ros.model.tridiag import stiffness_bands
 
 if TYPE_CHECKING:
-    from athena_ros.model.engine import Engine, SurfaceCommand
+    from athena_ros.model.engine import Engine
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -245,7 +247,6 @@ class Spool:
         return s.item(kernel.S_SURF_POS) + change * (1.0 + tension * self.compliance)
 
     def _pulled_out(self, engine: Engine, payout: float, t: float) -> None:
-        from athena_ros.model.engine import Event
 
         detail = (f"pulled out past the top section: {self.top_length:.2f} m of it was in the hole, "
                   f"the surface has pulled {-payout:.2f} m")
@@ -462,9 +463,8 @@ class Spool:
         engine.mu_dynamic = per_node(np.asarray(engine.mu_dynamic))
         engine.static_ratio = per_node(np.asarray(engine.static_ratio))
         engine.rigid_measure = engine._rigid_measure()
-        from athena_ros.model.engine import _below_share
 
-        engine.below_share = _below_share(mesh)
+        engine.below_share = node_below_share(mesh)
         for c in columns:
             nodes[kernel.R_MASS, c] = mesh.node_mass[c]
             nodes[kernel.R_INERTIA, c] = mesh.node_inertia[c]
