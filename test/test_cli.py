@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import CABLE_STRETCH, FOOT, LBF, SCENARIO_DIR
+from conftest import FOOT, LBF, SCENARIO_DIR
 
 from athena_ros.model.config import Scenario, SectionKind
 from athena_ros.scenario import load_scenario, parse_scenario
@@ -324,11 +324,9 @@ def test_oilfield_units_and_plots(runs: Runs) -> None:
         rtol=1e-8,
         atol=1e-12,
     )
-    # 300 ft/min pickup: the winch reels in 5 ft/s of rest length; the surface node moves with the cable
-    # stretched at the hook load H there (payout.py: material leaves at the hook tension), −5·(1 + s·H) ft/s.
-    hook_end = values(header_o, rows_o, "hookload_lbf")[-1] * LBF
-    assert values(header_o, rows_o, "surface.velocity_ftps")[-1] == pytest.approx(
-        -5.0 * (1.0 + CABLE_STRETCH * hook_end), rel=1e-4)
+    # 300 ft/min pickup: surface velocity −5 ft/s after the first step (the command is the cable's speed at
+    # the sheave, as a depth counter measures it: payout.py).
+    assert values(header_o, rows_o, "surface.velocity_ftps")[-1] == pytest.approx(-5.0, rel=1e-6)
     for plot in ("tension.png", "torque.png", "well_path.png"):
         data = (oilfield.out / plot).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000, plot

@@ -102,7 +102,10 @@ def test_vertical_dry_hole_hook_load_is_the_weight_paid_in(h_ft: float, dt: floa
     hook, expected = np.array(check).T
     assert len(check) > 100
     assert np.max(np.abs(hook / expected - 1.0)) < 0.005
-    assert engine.payout / si.FOOT == pytest.approx(2000.0, rel=1e-9)
+    # the counter's 2,000 ft pay in the rest length 2,000 ft/(1 + T_s/EA), T_s between the two hook loads
+    assert engine.surface_travel / si.FOOT == pytest.approx(2000.0, rel=1e-9)
+    stretch = CABLE_STRETCH * 3017 * si.POUND_FORCE, CABLE_STRETCH * 2375 * si.POUND_FORCE
+    assert 2000.0 / (1.0 + stretch[0]) < engine.payout / si.FOOT < 2000.0 / (1.0 + stretch[1])
     initial = engine.scenario.string_length
     assert abs(engine.length_in_hole - (initial + engine.payout)) <= 1e-9 * engine.length_in_hole
     assert abs(float(np.sum(engine.mesh.element_length)) + engine._spool.stub - engine.length_in_hole) \
@@ -129,7 +132,9 @@ def test_clean_si_case_hook_load_and_length(h: float, dt: float, scheme: SchemeN
     _pay(engine, dt, 300.0, 2.0, 5.0, check, 2000.0)
     hook, expected = np.array(check).T
     assert np.max(np.abs(hook / expected - 1.0)) < 0.005
-    assert abs(engine.length_in_hole - 1305.0) <= 1e-9 * 1305.0
+    assert engine.surface_travel == pytest.approx(300.0, rel=1e-9)
+    assert 300.0 / (1.0 + CABLE_STRETCH * max(hook)) < engine.payout < 300.0 / (1.0 + CABLE_STRETCH * min(hook))
+    assert abs(engine.length_in_hole - (1005.0 + engine.payout)) <= 1e-9 * 1305.0
     assert round(300.0 / h) - 1 <= engine.topology_version <= round(300.0 / h)
 
 
@@ -145,7 +150,10 @@ def test_pull_in_back_to_the_start_restores_the_hook_load(fast: bool) -> None:
     assert engine.hookload == pytest.approx(hook0 + CABLE_WEIGHT * 1000 * si.FOOT, rel=0.002)
     _pay(engine, dt, -1000 * si.FOOT, -1000 * si.FOOT / si.MINUTE, 5.0)
     assert engine._spool.merges > 0
-    assert abs(engine.length_in_hole - length0) <= 1e-9 * length0
+    assert abs(engine.surface_travel) <= 1e-9 * length0  # the counter is back at its start
+    # ... and so is the string, up to the stretch of what passed the sheave at the (dynamic) tensions of the
+    # way in and of the way out: 1,000 ft at a few N of difference over EA ≈ 5.8 MN, ~2e-4 m
+    assert abs(engine.length_in_hole - length0) <= 1e-6 * length0
     assert abs(engine.n_nodes - nodes0) <= 1
     for _ in range(round(10.0 / dt)):
         engine.step(dt, SurfaceCommand(velocity=0.0))
@@ -304,12 +312,12 @@ def test_section_probes_follow_their_node_and_md_probes_the_hole() -> None:
 
     engine = Engine(replace(base, probes=(Probe(name="p1000", md=1000 * si.FOOT),)))
     top0 = engine.probe_nodes["toolstring"]
-    _pay(engine, dt, 500 * si.FOOT, 1000 * si.FOOT / si.MINUTE, 2.0)
+    _pay(engine, dt, 510 * si.FOOT, 1000 * si.FOOT / si.MINUTE, 2.0)  # 510 ft of counter: > 500 ft of rest length
     md = engine.node_md
     assert engine.topology_version == 10
     assert engine.probe_nodes["toolstring"] == top0 + 10
     assert engine.probe_nodes["bottom"] == engine.n_nodes - 1
-    assert md[engine.probe_nodes["toolstring"]] == pytest.approx(2500 * si.FOOT, rel=2e-3)
+    assert md[engine.probe_nodes["toolstring"]] == pytest.approx(2510 * si.FOOT, rel=2e-3)
     engine.snapshot()
     assert abs(md[engine.probe_nodes["p1000"]] - 1000 * si.FOOT) <= 25 * si.FOOT + 1e-6
     sections = engine.section_nodes()

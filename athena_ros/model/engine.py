@@ -401,6 +401,12 @@ class Engine:
         return self._spool.payout
 
     @property
+    def surface_travel(self) -> float:
+        """The surface's travel since t = 0, m (+ into the hole): ``SurfaceCommand.position``'s measure (the depth
+        counter: string through the sheave, stretched at the surface tension; payout.py)."""
+        return self._spool.travel
+
+    @property
     def tool_md(self) -> float:
         """Current MD of the bottom node, m (``node_md[-1]``)."""
         nodes, index = self._nodes, self._index

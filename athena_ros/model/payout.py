@@ -2,23 +2,28 @@
 
 The surface point (the sheave, the injector, the rotary table) is at MD 0;
 surface motion pays the top section of the string into the hole (+) or pulls
-it out (−).  ``SurfaceCommand.velocity``/``position`` is the *rest* length of
-top-section material passing the surface (the payout P): the rest length of
-string in the hole is always ``L(0) + P`` (:attr:`Spool.length_in_hole`, exact
-by construction).
+it out (−).  ``SurfaceCommand.velocity``/``position`` is the string's speed and
+travel at the surface as a depth counter measures them: the length passing the
+sheave, stretched at the surface tension T_s.  Each step's travel ``dX`` pays in
+the rest length ``dP = dX/(1 + T_s/EA)`` (the payout P, :attr:`Spool.payout`);
+the rest length of string in the hole is always ``L(0) + P``
+(:attr:`Spool.length_in_hole`, exact by construction).  So in a vertical hole,
+where paying out changes no material point's tension, every node moves with the
+counter's speed, as the material at the sheave does.
 
 **Formulation: a fixed top element and a stub above it.**  Between splits and
 merges no matrix changes.  The kernel's node 0 is a material node of the top
 section, held by the surface hold spring; the material between the surface
 and that node is the *stub*, of rest length ``s`` (:attr:`Spool.stub`):
 
-* paying in ``dP`` lengthens the stub by ``dP`` and moves node 0's hold target
-  into the hole by ``dP·(1 + T_s/EA)`` (T_s the tension at the surface: the top
-  element's, node 0's weight and the stub's, i.e. the static hook load): material
-  passes the sheave at that tension, so it enters stretched (without the factor the stretch of all
-  string paid in would be lost and the string would sit too high by ~T·P/EA,
-  a metre over 2,000 ft of cable); pulling out (``dP < 0``) does the reverse
-  and the stub goes negative (node 0 above the surface);
+* a travel ``dX`` moves node 0's hold target into the hole by ``dX`` and lengthens
+  the stub by the rest length ``dP = dX/(1 + T_s/EA)`` (T_s the tension at the
+  surface: the top element's, node 0's weight and the stub's, i.e. the static hook
+  load): material passes the sheave at that tension, so it enters stretched
+  (taking ``dX`` as rest length would add the stretch of all string paid in,
+  ~T·P/EA, a metre over 2,000 ft of cable, and move every node faster than the
+  sheave); pulling out (``dX < 0``) does the reverse and the stub goes negative
+  (node 0 above the surface);
 * the stub's buoyed weight ``w·s`` (s < 0: the part of the top element that is
   out of the hole, taken away) is added to the hook load after each step: the
   hook carries it directly (the stub hangs from the sheave; node 0 is held, so
@@ -175,7 +180,10 @@ class Spool:
         top = mesh.properties[0]
         self.top = top
         self.element_length = float(scenario.solver.element_length)
-        #: Rest length paid in since t = 0, m (+ into the hole).
+        #: The surface's travel since t = 0, m (+ into the hole): the length of string that passed the sheave
+        #: as the depth counter measures it (stretched at the surface tension): what the command gives.
+        self.travel = 0.0
+        #: Rest length paid in since t = 0, m (+ into the hole): the travel unstretched by T_s/EA.
         self.payout = 0.0
         #: Rest length between the surface and node 0, m (< 0: node 0 above the surface).
         self.stub = 0.0
@@ -228,23 +236,26 @@ class Spool:
             velocity = command.velocity
             if velocity is None or velocity == 0.0:
                 return s.item(kernel.S_SURF_POS)
-            payout = self.payout + velocity * dt
+            travel = self.travel + velocity * dt
         else:
-            payout = float(position)
-        change = payout - self.payout
+            travel = float(position)
+        change = travel - self.travel
         if change == 0.0:
             return s.item(kernel.S_SURF_POS)
-        if self.top_length + payout < 0.0:
-            self._pulled_out(engine, payout, s.item(kernel.S_TIME) + dt)
-        self.payout = payout
-        self.stub += change
         # The tension at the surface from the top element's tension, node 0's weight and the stub's (the static
         # hook load): the hook load itself, a hold-spring reaction K_hold·Δu, carries ~0.1 N of rounding that would
         # couple the two arithmetics' round-off into the target (fast vs exact parted by 2.5e-5 of range).
         nodes = engine._nodes
         tension = (nodes.item((kernel.R_TENSION, 0)) + nodes.item((kernel.R_GRAVITY, 0))
                    + self.stub_weight_per_length * self.stub)
-        return s.item(kernel.S_SURF_POS) + change * (1.0 + tension * self.compliance)
+        rest = change / (1.0 + tension * self.compliance)  # the string passes the sheave stretched by T_s/EA
+        payout = self.payout + rest
+        if self.top_length + payout < 0.0:
+            self._pulled_out(engine, payout, s.item(kernel.S_TIME) + dt)
+        self.travel = travel
+        self.payout = payout
+        self.stub += rest
+        return s.item(kernel.S_SURF_POS) + change
 
     def _pulled_out(self, engine: Engine, payout: float, t: float) -> None:
 

@@ -96,9 +96,9 @@ class DepthAlarms:
 
 def surface_position(engine: Engine, snapshot: Snapshot) -> float:
     """Where the surface is, as ``SurfaceCommand.position`` counts it (m since t = 0, + into the hole):
-    the string paid out (``Engine.payout``, the payout engine) or the top node's displacement (a fixed
-    mesh).  A depth counter taking over from the velocity is re-referenced to it (no jump)."""
-    paid = getattr(engine, "payout", None)
+    the surface's travel (``Engine.surface_travel``, the payout engine) or the top node's displacement (a
+    fixed mesh).  A depth counter taking over from the velocity is re-referenced to it (no jump)."""
+    paid = getattr(engine, "surface_travel", None)
     if paid is not None:
         return float(paid)
     return float(snapshot.probe("surface").displacement)
