@@ -62,23 +62,36 @@ sample by sample on smooth cases, statistics on stick-slip ones):
   the matrices only when they change (``S_DIRTY``: a stick, slip, mode or top
   drive change, a new dt), and only then is anything factored
   (:func:`prepare_matrices`, re-using the rows above the first change);
-* an iteration is one vectorised right-hand side (:func:`rhs_fast`), the
-  substitutions of both systems in the same loops with stored reciprocals
-  (:func:`substitute`: multiply-adds, no divisions), the forces, and
-  branch-free counting passes (reversals, the convergence test);
-* the normal force is a branch-free pass over each node's first contact piece
-  plus a short list of further pieces (:func:`normal_fast`);
+* an iteration is one vectorised right-hand side (:func:`rhs_fast`, already
+  times the reciprocal pivots; friction from per-node rows ``μ_d·(1 − stuck)·d``,
+  :func:`friction_rows`), the substitutions of both systems in the same loops
+  (:func:`substitute`: one multiply-add per row, no divisions; a lone axial system
+  is split in two blocks coupled by two spikes, :func:`factorize_split`, so that
+  four recurrences run instead of two), the forces and the counts of the
+  convergence and reversal tests (:func:`forces_fast`);
+* the normal force is one branch-free pass over each node's first contact piece,
+  its buckling and tool terms, plus a short list of further pieces (:func:`normal_fast`);
+* after the step one pass computes the new sliding directions, their friction
+  rows and the stuck and sticking counts (:func:`directions_fast`);
 * the redundant iteration is skipped: when nothing changed, no node is stuck
   and no threshold is within reach, the next iteration is bound to move less
   than the tolerance (:func:`iterate_fast`), so the step ends and the new N
   it computed for that bound is what the next step starts from;
 * ``sqrt`` of a sum of squares for hypot, ``fastmath`` contraction and
   re-association in the loops (never ``nnan`` where finiteness is checked).
+
+Compilation (both paths): no NRT (:data:`NO_NRT`: reference counting of array
+views was most of a small step's cost); substitution loops index with unsigned
+integers (no wrap-around fix for indices counted down); loops keep each pass's
+reads and writes at the same index where they must vectorise (a pass that writes
+``tension[e]`` while reading ``u[e + 1]`` of the same buffer does not).  How the
+fast step was measured and what each change bought: docs/performance.md.
 """
 
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numba
 import numpy as np
@@ -86,6 +99,12 @@ from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
+
+#: Every kernel function is compiled without numba's reference-counting runtime (NRT): none allocates,
+#: and with it each array view (``nodes[R_X]``) and each call that passes arrays costs an atomic
+#: increment and decrement of the buffer's count, which measured 60% of a small step (kernel.py
+#: "Arithmetic", docs/performance.md).  A function that allocates fails to compile ("NRT required").
+NO_NRT: dict[str, Any] = {"_nrt": False}
 
 #: Rows in each history ring: u_{j−1}, u_{j−2}, u_{j−3} and two iterates of u_j.
 RING = 5
@@ -182,6 +201,10 @@ R_NSCR = next(_rows)  # scratch of the normal-force pass
 R_MU_D = next(_rows)  # μ_d of each node (friction.intervals; the scalar everywhere without them)
 R_SRATIO = next(_rows)  # μ_s,i / P_MU_S (exactly 1.0 with one factor)
 R_RIGID = next(_rows)  # L_e²·c_e/δ per element at column e (engine._rigid_measure)
+R_RA = next(_rows)  # radius·active: the lever arm of the tangential sliding component (0 where no torque)
+R_FC_A = next(_rows)  # fast path: friction per unit normal force μ_d·(1 − stuck)·d_ax (0 without friction)
+R_FC_T = next(_rows)  # fast path: μ_d·(1 − stuck)·r·active·d_tan (:func:`friction_rows`)
+R_SPIKE = next(_rows)  # fast path: the spikes S₁ (rows < p), S₂ (rows ≥ p) of the split axial system
 # factorisations: the factored matrix (lower, diag, upper) and its factors
 FACTOR_ROWS = 6
 F_L, F_D, F_U, F_IB, F_H, F_G = range(FACTOR_ROWS)
@@ -262,6 +285,7 @@ S_BITD = 58  # fast path: the bit damping the torsional matrix was assembled wit
 S_NSTUCK = 59  # fast path: nodes stuck at the start of the step
 S_HCT_LAST = 60  # fast path: the bottom node's torsional hold term of the factored matrix
 P_RMAX1 = 61  # 1 + the largest contact radius, m (how far a change of u, θ by δ moves v·d·dt: ≤ δ·(1 + r))
+S_SPLIT_Q = 62  # fast path, split axial system (:func:`factorize_split`): 1/(1 − S₁[p−1]·S₂[p])
 S_EVENTS = 64  # MAX_EVENTS × (code, time, value)
 S_WKEY = S_EVENTS + 3 * MAX_EVENTS  # fast path: the 8 scheme weights of R_SD_* (NaN: none)
 SCALARS = S_WKEY + 8
@@ -272,7 +296,7 @@ JAR_NONE, JAR_LATCHED, JAR_FIRING, JAR_OPEN, JAR_CLOSED = 0, 1, 2, 3, 4
 EV_BIT_STICK, EV_BIT_RELEASE, EV_TORQUE_LIMIT, EV_BOTTOM_RELEASE, EV_SPEED_CONTROL, EV_JAR = 1, 2, 3, 4, 5, 10
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, **NO_NRT)
 def _event(s: FloatArray, code: int, time: float, value: float) -> None:
     k = int(s[S_NEV])
     if k < MAX_EVENTS:
@@ -285,7 +309,7 @@ def _event(s: FloatArray, code: int, time: float, value: float) -> None:
 # ================================================================ special elements (elements.py)
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, **NO_NRT)
 def jar_linearisation(s: FloatArray) -> tuple[float, float]:
     """(k_mode, r0) of the jar: r = k·e + r0; latched k; free travel 0; on a stop k·(e − stop)."""
     k = s[P_JAR_K]
@@ -296,7 +320,7 @@ def jar_linearisation(s: FloatArray) -> tuple[float, float]:
     return k, -k * s[S_JAR_STOP]
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, **NO_NRT)
 def accelerator_linearisation(s: FloatArray, mode: float) -> tuple[float, float]:
     """(k_mode, r0): closed (e < 0) k_s; on its spring (0 ≤ e ≤ stroke) k_a; beyond k_s·e + (k_a − k_s)·stroke."""
     if mode == 0.0:
@@ -306,7 +330,7 @@ def accelerator_linearisation(s: FloatArray, mode: float) -> tuple[float, float]
     return s[P_ACC_KS], (s[P_ACC_KA] - s[P_ACC_KS]) * s[P_ACC_STROKE]
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, **NO_NRT)
 def accelerator_mode(s: FloatArray, extension: float) -> float:
     """0 closed (e < 0), 1 on the spring (e ≤ stroke), 2 beyond the stroke."""
     if extension < 0.0:
@@ -314,7 +338,7 @@ def accelerator_mode(s: FloatArray, extension: float) -> float:
     return 1.0 if extension <= s[P_ACC_STROKE] else 2.0
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, **NO_NRT)
 def jar_adjust(s: FloatArray, extension: float) -> bool:
     """Fit the jar's mode to ``extension`` within the step; True if it changed (elements.jar_adjust).
 
@@ -351,7 +375,7 @@ def jar_adjust(s: FloatArray, extension: float) -> bool:
     return False
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, **NO_NRT)
 def jar_after_step(s: FloatArray, force: float) -> None:
     """Events of a converged step (elements.jar_after_step): a latched jar fires up when its tension
     exceeds the up-release force, down when its compression exceeds the down-release force; on the
@@ -370,7 +394,7 @@ def jar_after_step(s: FloatArray, force: float) -> None:
         s[S_JAR_STATE] = JAR_OPEN if s[S_JAR_DIR] > 0 else JAR_CLOSED
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, **NO_NRT)
 def _special_patch(s: FloatArray, lo: FloatArray, di: FloatArray, up: FloatArray, rhs: FloatArray,
                    r_add: FloatArray) -> None:
     """Patch the axial system for the jar's and the accelerator's modes (jar first, as version 1).
@@ -408,7 +432,7 @@ def _special_patch(s: FloatArray, lo: FloatArray, di: FloatArray, up: FloatArray
             r_add[e + 1] = 0.0
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, **NO_NRT)
 def element_tension(nodes: FloatArray, s: FloatArray, u: FloatArray) -> None:
     """``r_e = k_e·(u_{e+1} − u_e)``; the jar and the accelerator by their mode: ``k_mode·e + r0``."""
     k = nodes[R_K_AX]
@@ -429,7 +453,7 @@ def element_tension(nodes: FloatArray, s: FloatArray, u: FloatArray) -> None:
 # ================================================================ contact (contact.py)
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True, **NO_NRT, inline="always")
 def normal_force(nodes: FloatArray, pieces: FloatArray, index: IntArray, i: int, tension: float) -> float:
     """N_i at node tension T (contact.py): ``Σ_p |a_p + T·Δt̂_p| + ΔL·n_b(F) + N_tool``.
 
@@ -456,7 +480,7 @@ def normal_force(nodes: FloatArray, pieces: FloatArray, index: IntArray, i: int,
 # ================================================================ tri-diagonal factor and solve
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, **NO_NRT)
 def factorize(f: FloatArray, lo: FloatArray, di: FloatArray, up: FloatArray) -> None:
     """Twisted LU of the tri-diagonal (lo, di, up) into ``f`` (rows F_*) for :func:`substitute`.
 
@@ -470,16 +494,21 @@ def factorize(f: FloatArray, lo: FloatArray, di: FloatArray, up: FloatArray) -> 
     pivot depends only on the rows above it and a bottom one on the rows below:
     only the rows between the first and the last change and the middle are redone.
     """
-    n = di.size
-    first = n
-    for i in range(n):
+    _factor_block(f, lo, di, up, 0, di.size)
+
+
+@numba.njit(cache=True, nogil=True, **NO_NRT)
+def _factor_block(f: FloatArray, lo: FloatArray, di: FloatArray, up: FloatArray, a: int, b: int) -> bool:
+    """:func:`factorize` of the diagonal block of rows [a, b) alone (its l_a and u_{b−1} left out); True if it changed."""
+    first = b
+    for i in range(a, b):
         if lo[i] != f[F_L, i] or di[i] != f[F_D, i] or up[i] != f[F_U, i]:
             first = i
             break
-    if first == n:
-        return
+    if first == b:
+        return False
     final = first
-    for i in range(n - 1, first, -1):
+    for i in range(b - 1, first, -1):
         if lo[i] != f[F_L, i] or di[i] != f[F_D, i] or up[i] != f[F_U, i]:
             final = i
             break
@@ -487,29 +516,71 @@ def factorize(f: FloatArray, lo: FloatArray, di: FloatArray, up: FloatArray) -> 
         f[F_L, i] = lo[i]
         f[F_D, i] = di[i]
         f[F_U, i] = up[i]
-    k = n // 2
+    k = a + (b - a) // 2
     ib, h, g = f[F_IB], f[F_H], f[F_G]
     for i in range(first, k):  # top: c_{i−1} = −g_{i−1}
-        beta = di[i] + lo[i] * g[i - 1] if i > 0 else di[0]
+        beta = di[i] + lo[i] * g[i - 1] if i > a else di[a]
         ib[i] = 1.0 / beta
         h[i] = -lo[i] * ib[i]
         g[i] = -up[i] * ib[i]
     for i in range(final, k, -1):  # bottom: e_{i+1} = −g_{i+1}
-        gamma = di[i] + up[i] * g[i + 1] if i < n - 1 else di[n - 1]
+        gamma = di[i] + up[i] * g[i + 1] if i < b - 1 else di[b - 1]
         ib[i] = 1.0 / gamma
         h[i] = -up[i] * ib[i]
         g[i] = -lo[i] * ib[i]
     beta = di[k]
-    if k > 0:
+    if k > a:
         beta += lo[k] * g[k - 1]
-    if k < n - 1:
+    if k < b - 1:
         beta += up[k] * g[k + 1]
     ib[k] = 1.0 / beta
     h[k] = -lo[k] * ib[k]
     g[k] = -up[k] * ib[k]
+    return True
 
 
-@numba.njit(cache=True, nogil=True)
+#: Below this many nodes a single system is solved whole (:func:`split_point`).
+SPLIT_MIN = 64
+
+
+@numba.njit(cache=True, nogil=True, **NO_NRT)
+def split_point(s: FloatArray, n1: int) -> int:
+    """Where the axial system is split into two blocks (:func:`factorize_split`), 0 for not at all.
+
+    Only a lone axial system is split: its twisted substitution is two dependent
+    chains of multiply-adds, latency-bound; two blocks run four.  With rotation the
+    two systems' four chains already overlap (:func:`_twisted_two`).
+    """
+    if s[P_ROTATION] != 0.0 or n1 < SPLIT_MIN:
+        return 0
+    return n1 // 2
+
+
+@numba.njit(cache=True, nogil=True, **NO_NRT)
+def factorize_split(f: FloatArray, lo: FloatArray, di: FloatArray, up: FloatArray, p: int, spike: FloatArray,
+                    scratch: FloatArray, s: FloatArray) -> None:
+    """Factor the blocks A₁ (rows < p) and A₂ (rows ≥ p) of A separately, and the coupling (a SPIKE partition).
+
+    With ``A = [A₁ u_{p−1}·e_{p−1}e_pᵀ; l_p·e_pe_{p−1}ᵀ A₂]`` the spikes
+    ``S₁ = A₁⁻¹·u_{p−1}·e_{p−1}`` and ``S₂ = A₂⁻¹·l_p·e_p`` (R_SPIKE) and
+    ``q = 1/(1 − S₁[p−1]·S₂[p])`` (S_SPLIT_Q) turn the block solutions y = A_b⁻¹·R
+    into the solution of A (:func:`substitute_split`).  Redone only when a block changed.
+    """
+    n = di.size
+    top = _factor_block(f, lo, di, up, 0, p)
+    bottom = _factor_block(f, lo, di, up, p, n)
+    if not (top or bottom):
+        return
+    for i in range(n):
+        scratch[i] = 0.0
+    ib, h, g = f[F_IB], f[F_H], f[F_G]
+    scratch[p - 1] = up[p - 1] * ib[p - 1]  # right-hand sides times ib (:func:`_twisted_pair`)
+    scratch[p] = lo[p] * ib[p]
+    _twisted_pair(h[:p], g[:p], scratch[:p], spike[:p], h[p:], g[p:], scratch[p:], spike[p:])
+    s[S_SPLIT_Q] = 1.0 / (1.0 - spike[p - 1] * spike[p])
+
+
+@numba.njit(cache=True, nogil=True, **NO_NRT)
 def factorize_exact(f: FloatArray, lo: FloatArray, di: FloatArray, up: FloatArray) -> None:
     """Thomas LU in version 1's arithmetic (tridiag._thomas): ``β_i`` in F_IB, ``c_i`` in F_G.
 
@@ -538,7 +609,7 @@ def factorize_exact(f: FloatArray, lo: FloatArray, di: FloatArray, up: FloatArra
         c[i] = up[i] / beta[i]
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, **NO_NRT)
 def solve_exact(fa: FloatArray, rhs_a: FloatArray, xa: FloatArray, ft: FloatArray, rhs_t: FloatArray,
                 xt: FloatArray, both: bool) -> None:
     """Thomas substitutions with divisions (version 1's arithmetic) of one or two factored systems.
@@ -565,7 +636,7 @@ def solve_exact(fa: FloatArray, rhs_a: FloatArray, xa: FloatArray, ft: FloatArra
         xa[i] -= ca[i] * xa[i + 1]
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
+@numba.njit(cache=True, nogil=True, **NO_NRT, inline="always")
 def _hypot(a: float, b: float, reference: bool) -> float:
     if reference:
         return math.hypot(a, b)
@@ -575,7 +646,7 @@ def _hypot(a: float, b: float, reference: bool) -> float:
 # ================================================================ the step pieces
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, **NO_NRT)
 def history_terms(nodes: FloatArray, index: IntArray, w: FloatArray) -> None:
     """``Σ_{k≥1} c_k·u_{j−k}`` and ``Σ_{k≥1} d_k·u_{j−k}`` for u and θ (the scheme's history)."""
     c1, c2, c3, d1, d2, d3 = w[1], w[2], w[3], w[5], w[6], w[7]
@@ -591,7 +662,7 @@ def history_terms(nodes: FloatArray, index: IntArray, w: FloatArray) -> None:
             v[i] = d1 * x1[i] + d2 * x2[i] + d3 * x3[i]
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, **NO_NRT)
 def _band_product(lower: FloatArray, diag: FloatArray, upper: FloatArray, x: FloatArray, i: int) -> float:
     y = diag[i] * x[i]
     if i > 0:
@@ -601,7 +672,7 @@ def _band_product(lower: FloatArray, diag: FloatArray, upper: FloatArray, x: Flo
     return y
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, **NO_NRT)
 def assemble_static(nodes: FloatArray, s: FloatArray, c0: float, d0: float) -> None:
     """The step's fixed parts: ``A = K + c₀·M + d₀·B`` and ``R = W − M·Σc_k·u − B·Σd_k·u``.
 
@@ -651,7 +722,7 @@ def assemble_static(nodes: FloatArray, s: FloatArray, c0: float, d0: float) -> N
         rhs_u[n1 - 1] += k_spring * s[P_U0_BOTTOM]
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, **NO_NRT)
 def assemble_axial(nodes: FloatArray, s: FloatArray, surface_position: float) -> None:
     """The iteration's axial system: static parts, jar/accelerator modes, friction and holds.
 
@@ -690,7 +761,7 @@ def assemble_axial(nodes: FloatArray, s: FloatArray, surface_position: float) ->
         rhs[n1 - 1] = rhs[n1 - 1] + hold * s[S_BOT_AX]
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, **NO_NRT)
 def assemble_torsion(nodes: FloatArray, s: FloatArray, d0: float, bit_damping: float) -> None:
     """The iteration's torsional system (diagonal and R; the bands are the static ones).
 
@@ -739,7 +810,7 @@ def assemble_torsion(nodes: FloatArray, s: FloatArray, d0: float, bit_damping: f
         rhs[i] = rhs[i] * active[i]
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, **NO_NRT)
 def stick_slip(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatArray, u1: FloatArray,
                th1: FloatArray, dt: float, sliding: FloatArray) -> bool:
     """Stick-slip within the iteration (model.md §4); True if a node changed state.
@@ -776,7 +847,7 @@ def stick_slip(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatArra
     return changed
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, **NO_NRT)
 def slipping_runs(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatArray) -> bool:
     """Breakaway of stuck runs cut into rigid pieces (model.md §4 "Mesh independence", engine.py); True if one slipped.
 
@@ -867,7 +938,7 @@ def slipping_runs(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatA
     return changed
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, **NO_NRT)
 def solve_systems(nodes: FloatArray, u_next: FloatArray, th_next: FloatArray, rotation: bool) -> None:
     """Factor (where changed) and solve the axial and, with rotation, the torsional system (exact path)."""
     fa = nodes[R_FAX:R_FAX + FACTOR_ROWS]
@@ -878,7 +949,7 @@ def solve_systems(nodes: FloatArray, u_next: FloatArray, th_next: FloatArray, ro
     solve_exact(fa, nodes[R_RHS], u_next, ft, nodes[R_RHS_R], th_next, rotation)
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, **NO_NRT)
 def iterate(nodes: FloatArray, pieces: FloatArray, index: IntArray, s: FloatArray, w: FloatArray,
             dt: float, t: float, surface_position: float, bit_damping: float) -> tuple[int, int, int, int]:
     """The fixed-point and mode iteration of one step; returns (iterations, converged, u row, θ row).
@@ -911,7 +982,8 @@ def iterate(nodes: FloatArray, pieces: FloatArray, index: IntArray, s: FloatArra
     row_u = free_u[0]
     row_t = free_t[0]
     if not rotation:
-        nodes[R_T + row_t, :] = th1
+        for i in range(n1):  # a copy (no temporary: these functions run without NRT)
+            nodes[R_T + row_t, i] = th1[i]
         theta = nodes[R_T + row_t]
     converged = 0
     iterations = 0
@@ -979,7 +1051,7 @@ def iterate(nodes: FloatArray, pieces: FloatArray, index: IntArray, s: FloatArra
     return iterations, converged, row_u, row_t
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, **NO_NRT)
 def surface_events(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatArray, th1: FloatArray,
                    dt: float, t: float, surface_position: float, rotary_command: float) -> None:
     """Surface reactions, jar events and the top drive's return to speed control (:func:`after_step`)."""
@@ -1008,7 +1080,7 @@ def surface_events(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: Float
         s[S_SURF_ANG] = theta[0]
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, **NO_NRT)
 def after_step(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatArray, u1: FloatArray,
                th1: FloatArray, dt: float, t: float, surface_position: float, rotary_command: float) -> None:
     """The converged step's reactions and events (model.md §4–§5).
@@ -1045,7 +1117,7 @@ def after_step(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatArra
             stick_t[i] = theta[i]
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, **NO_NRT)
 def bottom_loads(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatArray, d0: float,
                  bit_damping: float) -> None:
     """The bottom's applied load (model.md §5), for the bottom probe.
@@ -1070,7 +1142,7 @@ def bottom_loads(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatAr
         s[S_BOT_TQ] = bit_damping * (d0 * theta[last] + nodes[R_HV_T, last])
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, **NO_NRT)
 def bit_stick_events(s: FloatArray, t: float, theta_bottom: float) -> None:
     """Bit stick and release (model.md §5): from ``at`` the bit is held at its angle, until ``release_at``."""
     stick_at, release_at = s[P_STICK_AT], s[P_STICK_RELEASE]
@@ -1085,7 +1157,7 @@ def bit_stick_events(s: FloatArray, t: float, theta_bottom: float) -> None:
             _event(s, EV_BIT_RELEASE, t, 0.0)
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, **NO_NRT)
 def _commit(index: IntArray, s: FloatArray, cur_u: int, cur_t: int, t: float, dt: float,
             surface_position: float) -> None:
     """The final iterate becomes u_j; the ring shifts (u_{j−3} and the other spare become free)."""
@@ -1103,7 +1175,7 @@ def _commit(index: IntArray, s: FloatArray, cur_u: int, cur_t: int, t: float, dt
     s[S_SURF_POS] = surface_position
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, **NO_NRT)
 def step(nodes: FloatArray, pieces: FloatArray, index: IntArray, s: FloatArray, w: FloatArray,
          dt: float, surface_position: float, rotary_command: float) -> int:
     """Advance the model by dt in place; returns 0, or 1 if the solution became non-finite.
@@ -1160,7 +1232,7 @@ FAST_MATH = {"contract", "reassoc", "arcp", "nsz"}
 FAST_MATH_FINITE = {"contract", "reassoc", "arcp", "nsz", "nnan", "ninf"}
 
 
-@numba.njit(cache=True, nogil=True, fastmath=FAST_MATH)
+@numba.njit(cache=True, nogil=True, **NO_NRT, fastmath=FAST_MATH)
 def prepare_static(nodes: FloatArray, s: FloatArray, w: FloatArray) -> None:
     """Per step history: ``A₀ = K + c₀·M + d₀·B`` (+ β·K bands, spring) and ``α_k = M·c_k + B·d_k``.
 
@@ -1206,7 +1278,7 @@ def prepare_static(nodes: FloatArray, s: FloatArray, w: FloatArray) -> None:
     s[S_DIRTY] = 1.0
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, **NO_NRT)
 def _margin(lo: FloatArray, di: FloatArray, up: FloatArray) -> float:
     """``min_i(d_i − |l_i| − |u_i|)``: with it > 0, ``‖A⁻¹‖_∞ ≤ 1/margin`` (Varah's bound)."""
     margin = math.inf
@@ -1215,7 +1287,7 @@ def _margin(lo: FloatArray, di: FloatArray, up: FloatArray) -> float:
     return margin
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, **NO_NRT)
 def prepare_matrices(nodes: FloatArray, s: FloatArray, w: FloatArray, bit_damping: float) -> None:
     """Assemble and factor both matrices for the current holds and modes (only when S_DIRTY).
 
@@ -1249,7 +1321,11 @@ def prepare_matrices(nodes: FloatArray, s: FloatArray, w: FloatArray, bit_dampin
     hc[last] += s[P_SPRING_K] * s[P_U0_BOTTOM]
     _special_patch(s, lo, di, up, hc, nodes[R_RADD])
     fa = nodes[R_FAX:R_FAX + FACTOR_ROWS]
-    factorize(fa, lo, di, up)
+    p = split_point(s, n1)
+    if p > 0:
+        factorize_split(fa, lo, di, up, p, nodes[R_SPIKE], nodes[R_HV_U], s)
+    else:
+        factorize(fa, lo, di, up)
     s[S_MARGIN_A] = _margin(lo, di, up)
     if s[P_ROTATION] != 0.0:
         dt_, hct = nodes[R_DI_T], nodes[R_HC_T]
@@ -1270,10 +1346,11 @@ def prepare_matrices(nodes: FloatArray, s: FloatArray, w: FloatArray, bit_dampin
         ft = nodes[R_FTO:R_FTO + FACTOR_ROWS]
         factorize(ft, tl, dt_, tu)
         s[S_MARGIN_T] = _margin(tl, dt_, tu)
+    friction_rows(nodes, s)
     s[S_DIRTY] = 0.0
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, **NO_NRT)
 def history_fast(nodes: FloatArray, index: IntArray, s: FloatArray) -> None:
     """The step's fixed right-hand sides: ``W − Σ_k α_k·u_{j−k}`` and ``−Σ_k τ_k·θ_{j−k}`` (with β·K damping).
 
@@ -1303,7 +1380,7 @@ def history_fast(nodes: FloatArray, index: IntArray, s: FloatArray) -> None:
                 ht[i] *= active[i]
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, **NO_NRT)
 def _beta_history(nodes: FloatArray, x1: FloatArray, x2: FloatArray, x3: FloatArray, s: FloatArray,
                   band: int, out: FloatArray) -> None:
     """``out −= (β·K)·Σ_k d_k·x_{j−k}`` (stiffness-proportional damping of the history velocity)."""
@@ -1315,35 +1392,36 @@ def _beta_history(nodes: FloatArray, x1: FloatArray, x2: FloatArray, x3: FloatAr
         out[i] -= _band_product(nodes[band], nodes[band + 1], nodes[band + 2], hv, i)
 
 
-@numba.njit(cache=True, nogil=True, fastmath=FAST_MATH_FINITE)
+@numba.njit(cache=True, nogil=True, **NO_NRT, fastmath=FAST_MATH_FINITE)
 def normal_fast(nodes: FloatArray, slots: FloatArray, extra: FloatArray, s: FloatArray, tol: float) -> float:
     """N_i from the node tensions (:func:`normal_force`'s arithmetic re-associated) into R_NORMAL.
 
     ``slots`` (6, n+1) holds each node's first contact piece (a, Δt̂; zeros where
     a node has none: |0| = 0) and ``extra`` (E, 7) the further pieces as rows
     (node, a, Δt̂): a node's share of hole splits only at survey stations and
-    segment ends, so most nodes have one piece.  With ``tol > 0`` it also
-    returns how many rows' friction change ``ΔR = μ_d·ΔN·(d_ax, r·d_tan)``
-    (sliding nodes) reaches ``tol·margin/μ_d``-scale: when none, ``‖ΔR‖_∞/margin < tol``
+    segment ends, so most nodes have one piece.  One pass over the first pieces,
+    the buckling term and the tool, then the few further pieces.  With ``tol > 0``
+    it also returns how many rows' friction change ``ΔR = ΔN·(f_a, f_t)``
+    (R_FC_A, R_FC_T) reaches ``tol·margin``: when none, ``‖ΔR‖_∞/margin < tol``
     bounds how far the next iteration would move (:func:`iterate_fast`); counts,
     so that the loops vectorise.
     """
     tension = nodes[R_TENSION]
-    acc = nodes[R_NSCR]
+    normal = nodes[R_NORMAL]
+    bound = tol > 0.0
+    acc = nodes[R_NSCR] if bound else normal
     n1 = acc.size
     ax, ay, az = slots[0], slots[1], slots[2]
     bx, by, bz = slots[3], slots[4], slots[5]
-    t0 = tension[0]
-    vx = ax[0] + t0 * bx[0]
-    vy = ay[0] + t0 * by[0]
-    vz = az[0] + t0 * bz[0]
-    acc[0] = math.sqrt(vx * vx + vy * vy + vz * vz)
-    for i in range(1, n1):
-        t = tension[i - 1]
+    fs, fh, bq, tool = nodes[R_F_S], nodes[R_F_H], nodes[R_BQ], nodes[R_TOOL]
+    for i in range(n1):
+        t = tension[i - 1] if i > 0 else tension[0]
         vx = ax[i] + t * bx[i]
         vy = ay[i] + t * by[i]
         vz = az[i] + t * bz[i]
-        acc[i] = math.sqrt(vx * vx + vy * vy + vz * vz)
+        c = max(-t, 0.0)
+        share = 0.25 if c > fh[i] else 0.125
+        acc[i] = math.sqrt(vx * vx + vy * vy + vz * vz) + ((share * bq[i] * c * c if c > fs[i] else 0.0) + tool[i])
     for k in range(extra.shape[0]):
         i = int(extra[k, 0])
         t = tension[i - 1] if i > 0 else tension[0]
@@ -1351,195 +1429,274 @@ def normal_fast(nodes: FloatArray, slots: FloatArray, extra: FloatArray, s: Floa
         vy = extra[k, 2] + t * extra[k, 5]
         vz = extra[k, 3] + t * extra[k, 6]
         acc[i] += math.sqrt(vx * vx + vy * vy + vz * vz)
-    fs, fh, bq, tool = nodes[R_F_S], nodes[R_F_H], nodes[R_BQ], nodes[R_TOOL]
-    for i in range(n1):
-        t = tension[i - 1] if i > 0 else tension[0]
-        c = max(-t, 0.0)
-        share = 0.25 if c > fh[i] else 0.125
-        acc[i] += (share * bq[i] * c * c if c > fs[i] else 0.0) + tool[i]
-    normal = nodes[R_NORMAL]
-    if not tol > 0.0:
-        for i in range(n1):
-            normal[i] = acc[i]
+    if not bound:
         return 0.0
-    stuck, d_ax, d_tan = nodes[R_STUCK], nodes[R_DIR_AX], nodes[R_DIR_TAN]
-    radius, active = nodes[R_RADIUS], nodes[R_ACTIVE]
-    mu = nodes[R_MU_D]
     ma, mt = s[S_MARGIN_A], s[S_MARGIN_T]
     if not (ma > 0.0 and (mt > 0.0 or s[P_ROTATION] == 0.0)):
         for i in range(n1):
             normal[i] = acc[i]
         return 1.0
-    limit_a = tol * ma  # |μ_d·ΔN·d_ax| below this moves u by less than tol
+    fa, ft = nodes[R_FC_A], nodes[R_FC_T]
+    limit_a = tol * ma  # |ΔN·f_a| below this moves u by less than tol
     limit_t = tol * mt if s[P_ROTATION] != 0.0 else math.inf
     beyond = 0.0
     for i in range(n1):
-        dn = mu[i] * (acc[i] - normal[i]) * (1.0 - stuck[i])
-        beyond += 1.0 if abs(dn * d_ax[i]) >= limit_a else 0.0
-        beyond += 1.0 if abs(dn * d_tan[i] * radius[i] * active[i]) >= limit_t else 0.0
-    for i in range(n1):
+        dn = acc[i] - normal[i]
+        beyond += 1.0 if abs(dn * fa[i]) >= limit_a else 0.0
+        beyond += 1.0 if abs(dn * ft[i]) >= limit_t else 0.0
         normal[i] = acc[i]
     return beyond
 
 
-@numba.njit(cache=True, nogil=True, fastmath=FAST_MATH)
+@numba.njit(cache=True, nogil=True, **NO_NRT, fastmath=FAST_MATH)
 def rhs_fast(nodes: FloatArray, index: IntArray, s: FloatArray, inline_history: bool) -> None:
     """The iteration's right-hand sides (vectorised): the step's history part, the holds, friction.
 
-    ``R = W − Σ_k α_k·u_{j−k} + H·u_hold − μ_d·N·d_ax`` at sliding nodes (torsion:
-    ``−Σ_k τ_k·θ_{j−k} + H_r·θ_hold − μ_d·N·r·d_tan``, times ``active``); the
-    history part from R_HIST_* where β·K damping needs its band product
-    (``inline_history`` False, :func:`history_fast`).  The moving hold targets
-    (node 0, the bit's dashpot) are in R_HC_* (:func:`iterate_fast`).
+    ``R = W − Σ_k α_k·u_{j−k} + H·u_hold − N·f_a`` (torsion: ``−Σ_k τ_k·θ_{j−k} +
+    H_r·θ_hold − N·f_t``) with the friction per unit normal force ``f_a = μ_d·(1 −
+    stuck)·d_ax``, ``f_t = μ_d·(1 − stuck)·r·active·d_tan`` (R_FC_A, R_FC_T,
+    :func:`friction_rows`); the history part from R_HIST_* where β·K damping
+    needs its band product (``inline_history`` False, :func:`history_fast`).  The
+    moving hold targets (node 0, the bit's dashpot) are in R_HC_* (:func:`iterate_fast`).
+    Stored times the factorisation's reciprocal pivots F_IB (``R·ib``, what the
+    substitutions' first recurrence adds: :func:`substitute`), here where it vectorises.
+    A two-step scheme (``simple``: c₃ = d₃ = 0, so α₃ = τ₃ = 0) skips u_{j−3}; each
+    variant is one loop over the rows it needs.
     """
     x1 = nodes[R_U + index[I_RING_U]]
     x2 = nodes[R_U + index[I_RING_U + 1]]
     x3 = nodes[R_U + index[I_RING_U + 2]]
     a1, a2, a3, g, hist = nodes[R_AL1], nodes[R_AL2], nodes[R_AL3], nodes[R_GRAVITY], nodes[R_HIST_A]
-    hc, rhs = nodes[R_HC_A], nodes[R_RHS]
-    normal, stuck, d_ax, d_tan = nodes[R_NORMAL], nodes[R_STUCK], nodes[R_DIR_AX], nodes[R_DIR_TAN]
-    mu = nodes[R_MU_D]
+    hc, rhs, normal, fa = nodes[R_HC_A], nodes[R_RHS], nodes[R_NORMAL], nodes[R_FC_A]
+    ia = nodes[R_FAX + F_IB]
     friction = s[P_FRICTION] != 0.0
+    three = s[S_WKEY + 3] != 0.0 or s[S_WKEY + 7] != 0.0
     n1 = x1.size
-    if inline_history:
+    if not inline_history:
+        if friction:
+            for i in range(n1):
+                rhs[i] = (hist[i] + hc[i] - normal[i] * fa[i]) * ia[i]
+        else:
+            for i in range(n1):
+                rhs[i] = (hist[i] + hc[i]) * ia[i]
+    elif three:
+        if friction:
+            for i in range(n1):
+                rhs[i] = (g[i] - (a1[i] * x1[i] + a2[i] * x2[i] + a3[i] * x3[i]) + hc[i] - normal[i] * fa[i]) * ia[i]
+        else:
+            for i in range(n1):
+                rhs[i] = (g[i] - (a1[i] * x1[i] + a2[i] * x2[i] + a3[i] * x3[i]) + hc[i]) * ia[i]
+    elif friction:
         for i in range(n1):
-            rhs[i] = g[i] - (a1[i] * x1[i] + a2[i] * x2[i] + a3[i] * x3[i]) + hc[i]
+            rhs[i] = (g[i] - (a1[i] * x1[i] + a2[i] * x2[i]) + hc[i] - normal[i] * fa[i]) * ia[i]
     else:
         for i in range(n1):
-            rhs[i] = hist[i] + hc[i]
-    if friction:
-        for i in range(n1):
-            rhs[i] -= mu[i] * normal[i] * d_ax[i] * (1.0 - stuck[i])
+            rhs[i] = (g[i] - (a1[i] * x1[i] + a2[i] * x2[i]) + hc[i]) * ia[i]
     if s[P_ROTATION] == 0.0:
         return
     y1 = nodes[R_T + index[I_RING_T]]
     y2 = nodes[R_T + index[I_RING_T + 1]]
     y3 = nodes[R_T + index[I_RING_T + 2]]
     t1, t2, t3, hist_t = nodes[R_TA1], nodes[R_TA2], nodes[R_TA3], nodes[R_HIST_T]
-    hct, rr = nodes[R_HC_T], nodes[R_RHS_R]
-    radius, active = nodes[R_RADIUS], nodes[R_ACTIVE]
-    if inline_history:
+    hct, rr, ft = nodes[R_HC_T], nodes[R_RHS_R], nodes[R_FC_T]
+    it = nodes[R_FTO + F_IB]
+    if not inline_history:
+        if friction:
+            for i in range(n1):
+                rr[i] = (hist_t[i] + hct[i] - normal[i] * ft[i]) * it[i]
+        else:
+            for i in range(n1):
+                rr[i] = (hist_t[i] + hct[i]) * it[i]
+    elif three:
+        if friction:
+            for i in range(n1):
+                rr[i] = (hct[i] - (t1[i] * y1[i] + t2[i] * y2[i] + t3[i] * y3[i]) - normal[i] * ft[i]) * it[i]
+        else:
+            for i in range(n1):
+                rr[i] = (hct[i] - (t1[i] * y1[i] + t2[i] * y2[i] + t3[i] * y3[i])) * it[i]
+    elif friction:
         for i in range(n1):
-            rr[i] = hct[i] - (t1[i] * y1[i] + t2[i] * y2[i] + t3[i] * y3[i])
+            rr[i] = (hct[i] - (t1[i] * y1[i] + t2[i] * y2[i]) - normal[i] * ft[i]) * it[i]
     else:
         for i in range(n1):
-            rr[i] = hist_t[i] + hct[i]
-    if friction:
-        for i in range(n1):
-            rr[i] -= mu[i] * normal[i] * radius[i] * d_tan[i] * (1.0 - stuck[i]) * active[i]
+            rr[i] = (hct[i] - (t1[i] * y1[i] + t2[i] * y2[i])) * it[i]
 
 
-@numba.njit(cache=True, nogil=True, fastmath=FAST_MATH)
+@numba.njit(cache=True, nogil=True, **NO_NRT, fastmath=FAST_MATH)
+def friction_rows(nodes: FloatArray, s: FloatArray) -> None:
+    """R_FC_A, R_FC_T: the friction per unit normal force of each node, ``μ_d·(1 − stuck)·(d_ax, r·active·d_tan)``.
+
+    Refreshed wherever the sliding directions or the stuck flags change: every step
+    (:func:`directions_fast`, which computes the same products) and with the matrices
+    (:func:`prepare_matrices`, which runs after any stick, slip or state load).  Zero
+    without friction.
+    """
+    stuck, d_ax, d_tan, mu, ra = nodes[R_STUCK], nodes[R_DIR_AX], nodes[R_DIR_TAN], nodes[R_MU_D], nodes[R_RA]
+    fa, ft = nodes[R_FC_A], nodes[R_FC_T]
+    on = 1.0 if s[P_FRICTION] != 0.0 else 0.0
+    for i in range(stuck.size):
+        m = mu[i] * (1.0 - stuck[i]) * on
+        fa[i] = m * d_ax[i]
+        ft[i] = m * ra[i] * d_tan[i]
+
+
+#: Indices of the substitution loops as unsigned: numba then emits no wrap-around fix for a negative
+#: index (an index counted down, ``k − j``, is not provably ≥ 0), which otherwise costs more than the
+#: multiply-add itself.
+_u = numba.uint64
+
+
+@numba.njit(cache=True, nogil=True, **NO_NRT, fastmath=FAST_MATH)
 def _twisted_one(f: FloatArray, r: FloatArray, x: FloatArray) -> None:
     """:func:`substitute` for one system."""
     n = r.size
     k = n // 2
     top, bottom = k, n - 1 - k
-    ib, h, g = f[F_IB], f[F_H], f[F_G]
+    h, g = f[F_H], f[F_G]
     common = min(top, bottom)
     y = 0.0
     z = 0.0
     for j in range(common):
         m = n - 1 - j
-        y = r[j] * ib[j] + h[j] * y
-        x[j] = y
-        z = r[m] * ib[m] + h[m] * z
-        x[m] = z
+        y = r[_u(j)] + h[_u(j)] * y
+        x[_u(j)] = y
+        z = r[_u(m)] + h[_u(m)] * z
+        x[_u(m)] = z
     for i in range(common, top):
-        y = r[i] * ib[i] + h[i] * y
-        x[i] = y
+        y = r[_u(i)] + h[_u(i)] * y
+        x[_u(i)] = y
     for j in range(common, bottom):
         m = n - 1 - j
-        z = r[m] * ib[m] + h[m] * z
-        x[m] = z
-    xk = r[k] * ib[k] + (h[k] * y if top > 0 else 0.0) + (g[k] * z if bottom > 0 else 0.0)
-    x[k] = xk
+        z = r[_u(m)] + h[_u(m)] * z
+        x[_u(m)] = z
+    xk = r[_u(k)] + (h[_u(k)] * y if top > 0 else 0.0) + (g[_u(k)] * z if bottom > 0 else 0.0)
+    x[_u(k)] = xk
     up = xk
     down = xk
     for j in range(1, common + 1):
         i = k - j
         m = k + j
-        up = x[i] + g[i] * up
-        x[i] = up
-        down = x[m] + g[m] * down
-        x[m] = down
+        up = x[_u(i)] + g[_u(i)] * up
+        x[_u(i)] = up
+        down = x[_u(m)] + g[_u(m)] * down
+        x[_u(m)] = down
     for j in range(common + 1, top + 1):
         i = k - j
-        up = x[i] + g[i] * up
-        x[i] = up
+        up = x[_u(i)] + g[_u(i)] * up
+        x[_u(i)] = up
     for j in range(common + 1, bottom + 1):
         m = k + j
-        down = x[m] + g[m] * down
-        x[m] = down
+        down = x[_u(m)] + g[_u(m)] * down
+        x[_u(m)] = down
 
 
-@numba.njit(cache=True, nogil=True, fastmath=FAST_MATH)
+@numba.njit(cache=True, nogil=True, **NO_NRT, fastmath=FAST_MATH)
 def _twisted_two(fa: FloatArray, ra: FloatArray, xa: FloatArray, ft: FloatArray, rt: FloatArray,
                  xt: FloatArray) -> None:
-    """:func:`substitute` for two systems of the same size in the same loops (four recurrences)."""
-    n = ra.size
-    k = n // 2
-    top, bottom = k, n - 1 - k
-    iba, ha, ga = fa[F_IB], fa[F_H], fa[F_G]
-    ibt, ht, gt = ft[F_IB], ft[F_H], ft[F_G]
-    common = min(top, bottom)
+    """:func:`substitute` for two systems in the same loops (four recurrences)."""
+    _twisted_pair(fa[F_H], fa[F_G], ra, xa, ft[F_H], ft[F_G], rt, xt)
+
+
+@numba.njit(cache=True, nogil=True, **NO_NRT, fastmath=FAST_MATH)
+def _twisted_pair(ha: FloatArray, ga: FloatArray, ra: FloatArray, xa: FloatArray,
+                  ht: FloatArray, gt: FloatArray, rt: FloatArray, xt: FloatArray) -> None:
+    """The twisted substitutions of two systems (sizes may differ) in the same loops: four recurrences.
+
+    Each system by its factors (F_IB, F_H, F_G rows, :func:`factorize`): inwards ``y_i = R_i·ib_i + h_i·y_{i−1}``
+    from the top and ``z_i = R_i·ib_i + h_i·z_{i+1}`` from the bottom, the middle row, then
+    outwards ``x_i = y_i + g_i·x_{i+1}`` and ``x_i = z_i + g_i·x_{i−1}``; the chains run
+    together over their common length, then each on its own.
+    """
+    na = ra.size
+    nt = rt.size
+    ka = na // 2
+    kt = nt // 2
+    top_a, bottom_a = ka, na - 1 - ka
+    top_t, bottom_t = kt, nt - 1 - kt
+    common = min(min(top_a, bottom_a), min(top_t, bottom_t))
     ya = 0.0
     za = 0.0
     yt = 0.0
     zt = 0.0
     for j in range(common):
-        m = n - 1 - j
-        ya = ra[j] * iba[j] + ha[j] * ya
-        xa[j] = ya
-        za = ra[m] * iba[m] + ha[m] * za
-        xa[m] = za
-        yt = rt[j] * ibt[j] + ht[j] * yt
-        xt[j] = yt
-        zt = rt[m] * ibt[m] + ht[m] * zt
-        xt[m] = zt
-    for i in range(common, top):
-        ya = ra[i] * iba[i] + ha[i] * ya
-        xa[i] = ya
-        yt = rt[i] * ibt[i] + ht[i] * yt
-        xt[i] = yt
-    for j in range(common, bottom):
-        m = n - 1 - j
-        za = ra[m] * iba[m] + ha[m] * za
-        xa[m] = za
-        zt = rt[m] * ibt[m] + ht[m] * zt
-        xt[m] = zt
-    xa[k] = ra[k] * iba[k] + (ha[k] * ya if top > 0 else 0.0) + (ga[k] * za if bottom > 0 else 0.0)
-    xt[k] = rt[k] * ibt[k] + (ht[k] * yt if top > 0 else 0.0) + (gt[k] * zt if bottom > 0 else 0.0)
-    ua = xa[k]
-    da = xa[k]
-    ut = xt[k]
-    dt_ = xt[k]
+        ma = na - 1 - j
+        mt = nt - 1 - j
+        ya = ra[_u(j)] + ha[_u(j)] * ya
+        xa[_u(j)] = ya
+        za = ra[_u(ma)] + ha[_u(ma)] * za
+        xa[_u(ma)] = za
+        yt = rt[_u(j)] + ht[_u(j)] * yt
+        xt[_u(j)] = yt
+        zt = rt[_u(mt)] + ht[_u(mt)] * zt
+        xt[_u(mt)] = zt
+    for i in range(common, top_a):
+        ya = ra[_u(i)] + ha[_u(i)] * ya
+        xa[_u(i)] = ya
+    for j in range(common, bottom_a):
+        ma = na - 1 - j
+        za = ra[_u(ma)] + ha[_u(ma)] * za
+        xa[_u(ma)] = za
+    for i in range(common, top_t):
+        yt = rt[_u(i)] + ht[_u(i)] * yt
+        xt[_u(i)] = yt
+    for j in range(common, bottom_t):
+        mt = nt - 1 - j
+        zt = rt[_u(mt)] + ht[_u(mt)] * zt
+        xt[_u(mt)] = zt
+    xa[_u(ka)] = ra[_u(ka)] + (ha[_u(ka)] * ya if top_a > 0 else 0.0) + (ga[_u(ka)] * za if bottom_a > 0 else 0.0)
+    xt[_u(kt)] = rt[_u(kt)] + (ht[_u(kt)] * yt if top_t > 0 else 0.0) + (gt[_u(kt)] * zt if bottom_t > 0 else 0.0)
+    ua = xa[_u(ka)]
+    da = xa[_u(ka)]
+    ut = xt[_u(kt)]
+    dt_ = xt[_u(kt)]
     for j in range(1, common + 1):
-        i = k - j
-        m = k + j
-        ua = xa[i] + ga[i] * ua
-        xa[i] = ua
-        da = xa[m] + ga[m] * da
-        xa[m] = da
-        ut = xt[i] + gt[i] * ut
-        xt[i] = ut
-        dt_ = xt[m] + gt[m] * dt_
-        xt[m] = dt_
-    for j in range(common + 1, top + 1):
-        i = k - j
-        ua = xa[i] + ga[i] * ua
-        xa[i] = ua
-        ut = xt[i] + gt[i] * ut
-        xt[i] = ut
-    for j in range(common + 1, bottom + 1):
-        m = k + j
-        da = xa[m] + ga[m] * da
-        xa[m] = da
-        dt_ = xt[m] + gt[m] * dt_
-        xt[m] = dt_
+        i = ka - j
+        m = ka + j
+        ua = xa[_u(i)] + ga[_u(i)] * ua
+        xa[_u(i)] = ua
+        da = xa[_u(m)] + ga[_u(m)] * da
+        xa[_u(m)] = da
+        i = kt - j
+        m = kt + j
+        ut = xt[_u(i)] + gt[_u(i)] * ut
+        xt[_u(i)] = ut
+        dt_ = xt[_u(m)] + gt[_u(m)] * dt_
+        xt[_u(m)] = dt_
+    for j in range(common + 1, top_a + 1):
+        i = ka - j
+        ua = xa[_u(i)] + ga[_u(i)] * ua
+        xa[_u(i)] = ua
+    for j in range(common + 1, bottom_a + 1):
+        m = ka + j
+        da = xa[_u(m)] + ga[_u(m)] * da
+        xa[_u(m)] = da
+    for j in range(common + 1, top_t + 1):
+        i = kt - j
+        ut = xt[_u(i)] + gt[_u(i)] * ut
+        xt[_u(i)] = ut
+    for j in range(common + 1, bottom_t + 1):
+        m = kt + j
+        dt_ = xt[_u(m)] + gt[_u(m)] * dt_
+        xt[_u(m)] = dt_
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, **NO_NRT, fastmath=FAST_MATH)
+def substitute_split(f: FloatArray, r: FloatArray, x: FloatArray, p: int, spike: FloatArray, q: float) -> None:
+    """Solve the split axial system (:func:`factorize_split`): both blocks' substitutions in the same loops
+    (four chains), then ``a = x_{p−1} = (y₁[p−1] − y₂[p]·S₁[p−1])·q``, ``b = x_p = y₂[p] − a·S₂[p]`` and
+    ``x = y − b·S₁`` above p, ``x = y − a·S₂`` from p on (one vectorised pass)."""
+    h, g = f[F_H], f[F_G]
+    n = r.size
+    _twisted_pair(h[:p], g[:p], r[:p], x[:p], h[p:], g[p:], r[p:], x[p:])
+    a = (x[_u(p - 1)] - x[_u(p)] * spike[_u(p - 1)]) * q
+    b = x[_u(p)] - a * spike[_u(p)]
+    for i in range(p):
+        x[_u(i)] -= b * spike[_u(i)]
+    for i in range(p, n):
+        x[_u(i)] -= a * spike[_u(i)]
+
+
+@numba.njit(cache=True, nogil=True, **NO_NRT)
 def substitute(fa: FloatArray, ra: FloatArray, xa: FloatArray, ft: FloatArray, rt: FloatArray,
                xt: FloatArray, both: bool) -> None:
     """The substitutions of the twisted factorisation (:func:`factorize`) of one system or (``both``) two.
@@ -1556,7 +1713,7 @@ def substitute(fa: FloatArray, ra: FloatArray, xa: FloatArray, ft: FloatArray, r
         _twisted_one(fa, ra, xa)
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, **NO_NRT)
 def element_tension_special(nodes: FloatArray, s: FloatArray, u: FloatArray) -> None:
     """The jar's and the accelerator's tension by their mode, ``k_mode·e + r0`` (after :func:`forces_fast`).
 
@@ -1575,54 +1732,70 @@ def element_tension_special(nodes: FloatArray, s: FloatArray, u: FloatArray) -> 
         tension[e] = k_mode * (u[e + 1] - u[e]) + r0
 
 
-@numba.njit(cache=True, nogil=True, fastmath=FAST_MATH)
-def forces_fast(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatArray, rotation: bool) -> float:
-    """Element tension and torque of the new iterate (the jar and accelerator: :func:`element_tension_special`);
-    returns Σ(u − u) + Σ(θ − θ) (NaN if any is not finite)."""
+@numba.njit(cache=True, nogil=True, **NO_NRT, fastmath=FAST_MATH)
+def forces_fast(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatArray, u_prev: FloatArray,
+                th_prev: FloatArray, u1: FloatArray, th1: FloatArray, tol: float, near: float,
+                rotation: bool) -> tuple[float, float, float, float]:
+    """Element tension and torque of the new iterate, and the iteration's counts, in one pass.
+
+    ``r_e = k_e·(u_{e+1} − u_e)``, ``τ_e = k_r,e·(θ_e − θ_{e+1})`` (the jar and
+    accelerator: :func:`element_tension_special`).  Returns (check, moved,
+    reversals, close): ``Σ(u − u) + Σ(θ − θ)`` (NaN if any is not finite); how
+    many ``|u − u_prev| ≥ tol`` or ``|θ − θ_prev| ≥ tol`` (the convergence test);
+    how many sliding nodes in contact would reverse within the step
+    (``Δu·d_ax + Δθ·r·d_tan < 0``, Δ from the start of the step) and how many are
+    within ``near`` of it (``v·d·dt < near``, m; :func:`iterate_fast`).  Counts, so
+    that the loops vectorise; the reversal counts only with friction (``near`` ≥ 0).
+    """
     k, tension = nodes[R_K_AX], nodes[R_TENSION]
     n = u.size - 1
     check = 0.0
+    moved = 0.0
+    count = 0.0
+    close = 0.0
+    # Two loops: the element loop writes (tension, torque), the node loop only reads; fused, the
+    # vectoriser cannot order the writes at e against the reads at e + 1 of the same buffer.
     for e in range(n):
         tension[e] = k[e] * (u[e + 1] - u[e])
-    for i in range(n + 1):
-        check += u[i] - u[i]
     if rotation:
         kt, torque = nodes[R_K_TO], nodes[R_TORQUE]
         for e in range(n):
             torque[e] = kt[e] * (theta[e] - theta[e + 1])
+        if near >= 0.0:
+            stuck, d_ax, d_tan, normal, ra = (nodes[R_STUCK], nodes[R_DIR_AX], nodes[R_DIR_TAN], nodes[R_NORMAL],
+                                              nodes[R_RA])
+            floor = s[P_CONTACT_FLOOR]
+            for i in range(n + 1):
+                check += (u[i] - u[i]) + (theta[i] - theta[i])
+                moved += (1.0 if abs(u[i] - u_prev[i]) >= tol else 0.0) \
+                    + (1.0 if abs(theta[i] - th_prev[i]) >= tol else 0.0)
+                along = (u[i] - u1[i]) * d_ax[i] + (theta[i] - th1[i]) * ra[i] * d_tan[i]
+                candidate = (stuck[i] == 0.0) & (normal[i] > floor) & (abs(d_ax[i]) + abs(d_tan[i]) > 0) & (i > 0)
+                count += 1.0 if candidate & (along < 0.0) else 0.0
+                close += 1.0 if candidate & (along < near) else 0.0
+        else:
+            for i in range(n + 1):
+                check += (u[i] - u[i]) + (theta[i] - theta[i])
+                moved += (1.0 if abs(u[i] - u_prev[i]) >= tol else 0.0) \
+                    + (1.0 if abs(theta[i] - th_prev[i]) >= tol else 0.0)
+    elif near >= 0.0:
+        stuck, d_ax, d_tan, normal = nodes[R_STUCK], nodes[R_DIR_AX], nodes[R_DIR_TAN], nodes[R_NORMAL]
+        floor = s[P_CONTACT_FLOOR]
+        for i in range(n + 1):  # θ is θ_{j−1} (a copy): no tangential motion
+            check += u[i] - u[i]
+            moved += 1.0 if abs(u[i] - u_prev[i]) >= tol else 0.0
+            along = (u[i] - u1[i]) * d_ax[i]
+            candidate = (stuck[i] == 0.0) & (normal[i] > floor) & (abs(d_ax[i]) + abs(d_tan[i]) > 0) & (i > 0)
+            count += 1.0 if candidate & (along < 0.0) else 0.0
+            close += 1.0 if candidate & (along < near) else 0.0
+    else:
         for i in range(n + 1):
-            check += theta[i] - theta[i]
-    return check
+            check += u[i] - u[i]
+            moved += 1.0 if abs(u[i] - u_prev[i]) >= tol else 0.0
+    return check, moved, count, close
 
 
-@numba.njit(cache=True, nogil=True, fastmath=FAST_MATH_FINITE)
-def reversals_fast(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatArray, u1: FloatArray,
-                   th1: FloatArray, near: float) -> tuple[float, float]:
-    """Sliding nodes in contact: how many would reverse within the step (``v·d_ax + ω·r·d_tan < 0``), and
-    how many are within ``near`` of it (``v·d·dt < near``, m).  Counts, so that the loop vectorises."""
-    stuck, d_ax, d_tan, normal = nodes[R_STUCK], nodes[R_DIR_AX], nodes[R_DIR_TAN], nodes[R_NORMAL]
-    radius, active = nodes[R_RADIUS], nodes[R_ACTIVE]
-    floor = s[P_CONTACT_FLOOR]
-    count = 0.0
-    close = 0.0
-    for i in range(1, u.size):
-        along = (u[i] - u1[i]) * d_ax[i] + (theta[i] - th1[i]) * radius[i] * active[i] * d_tan[i]
-        candidate = (stuck[i] == 0.0) & (normal[i] > floor) & (abs(d_ax[i]) + abs(d_tan[i]) > 0)
-        count += 1.0 if candidate & (along < 0.0) else 0.0
-        close += 1.0 if candidate & (along < near) else 0.0
-    return count, close
-
-
-@numba.njit(cache=True, nogil=True, fastmath=FAST_MATH_FINITE)
-def _moved(a: FloatArray, b: FloatArray, tol: float) -> float:
-    """How many ``|a_i − b_i| ≥ tol`` (finite inputs; a count vectorises, a max does not here)."""
-    count = 0.0
-    for i in range(a.size):
-        count += 1.0 if abs(a[i] - b[i]) >= tol else 0.0
-    return count
-
-
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, **NO_NRT)
 def iterate_fast(nodes: FloatArray, slots: FloatArray, extra: FloatArray, index: IntArray, s: FloatArray, w: FloatArray,
                  dt: float, t: float, surface_position: float, bit_damping: float,
                  hv_t_last: float) -> tuple[int, int, int, int]:
@@ -1656,6 +1829,7 @@ def iterate_fast(nodes: FloatArray, slots: FloatArray, extra: FloatArray, index:
     free_t = (index[I_RING_T + 3], index[I_RING_T + 4])
     torque, stuck_now, sliding, stuck = nodes[R_TORQUE], nodes[R_STUCK_NOW], nodes[R_SLIDING], nodes[R_STUCK]
     inline_history = s[P_BETA] == 0.0
+    split = split_point(s, n1)
     if not inline_history:
         history_fast(nodes, index, s)
     any_old = s[S_NSTUCK] > 0.0
@@ -1666,7 +1840,8 @@ def iterate_fast(nodes: FloatArray, slots: FloatArray, extra: FloatArray, index:
     row_u = free_u[0]
     row_t = free_t[0]
     if not rotation:
-        nodes[R_T + row_t, :] = th1
+        for i in range(n1):  # a copy (no temporary: these functions run without NRT)
+            nodes[R_T + row_t, i] = th1[i]
         theta = nodes[R_T + row_t]
     converged = 0
     iterations = 0
@@ -1692,9 +1867,15 @@ def iterate_fast(nodes: FloatArray, slots: FloatArray, extra: FloatArray, index:
             row_t = free_t[(iterations - 1) % 2]
             th_next = nodes[R_T + row_t]
         rhs_fast(nodes, index, s, inline_history)
-        substitute(nodes[R_FAX:R_FAX + FACTOR_ROWS], nodes[R_RHS], u_next,
-                   nodes[R_FTO:R_FTO + FACTOR_ROWS], nodes[R_RHS_R], th_next, rotation)
-        check = forces_fast(nodes, s, u_next, th_next, rotation)
+        if split > 0:
+            substitute_split(nodes[R_FAX:R_FAX + FACTOR_ROWS], nodes[R_RHS], u_next, split, nodes[R_SPIKE],
+                             s[S_SPLIT_Q])
+        else:
+            substitute(nodes[R_FAX:R_FAX + FACTOR_ROWS], nodes[R_RHS], u_next,
+                       nodes[R_FTO:R_FTO + FACTOR_ROWS], nodes[R_RHS_R], th_next, rotation)
+        near = 2.0 * tol * s[P_RMAX1] if friction else -1.0
+        check, moved, reversals, close = forces_fast(nodes, s, u_next, th_next, u, theta, u1, th1, tol, near,
+                                                     rotation)
         if s[P_JAR_E] >= 0 or s[P_ACC_E] >= 0:
             element_tension_special(nodes, s, u_next)
         if not math.isfinite(check):
@@ -1702,13 +1883,8 @@ def iterate_fast(nodes: FloatArray, slots: FloatArray, extra: FloatArray, index:
                 if not (math.isfinite(u_next[i]) and math.isfinite(th_next[i])):
                     s[S_BAD_NODE] = i
                     return iterations, 0, row_u, row_t
-        moved = _moved(u_next, u, tol)
-        if rotation:
-            moved += _moved(th_next, theta, tol)
         u = u_next
         theta = th_next
-        near = 2.0 * tol * s[P_RMAX1]
-        reversals, close = reversals_fast(nodes, s, u, theta, u1, th1, near) if friction else (0.0, 0.0)
 
         changed = False
         e = int(s[P_JAR_E])
@@ -1760,39 +1936,47 @@ def iterate_fast(nodes: FloatArray, slots: FloatArray, extra: FloatArray, index:
     return iterations, converged, row_u, row_t
 
 
-@numba.njit(cache=True, nogil=True, fastmath=FAST_MATH)
+@numba.njit(cache=True, nogil=True, **NO_NRT, fastmath=FAST_MATH, error_model="numpy")
 def directions_fast(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatArray, u1: FloatArray,
-                    th1: FloatArray, dt: float) -> float:
-    """Sliding nodes take their direction of motion ``(Δu, Δθ·r)/|·|``; returns how many would stick.
+                    th1: FloatArray, dt: float) -> tuple[float, float]:
+    """Sliding nodes take their direction of motion ``(Δu, Δθ·r)/|·|``; returns (how many would stick, how many are stuck).
 
-    A sliding node in contact slower than the sticking velocity (two-point
-    difference, ``|Δ| < v_stick·dt``) sticks; they are counted here and
-    stuck by :func:`stick_slow_nodes`.
+    One pass: the directions, the friction rows of :func:`friction_rows` for them,
+    the count of the stuck nodes (S_NSTUCK of the next step) and that of the sliding
+    nodes in contact slower than the sticking velocity (two-point difference,
+    ``|Δ| < v_stick·dt``), which :func:`stick_slow_nodes` then sticks (|Δ| is left
+    in R_NSCR for it).  ``error_model="numpy"``: the one
+    division is by a positive |Δ| (selected away elsewhere), so no zero check is
+    needed, and none blocks the vectoriser.
     """
     stuck, d_ax, d_tan, normal = nodes[R_STUCK], nodes[R_DIR_AX], nodes[R_DIR_TAN], nodes[R_NORMAL]
-    radius, active = nodes[R_RADIUS], nodes[R_ACTIVE]
-    scratch, inverse = nodes[R_NSCR], nodes[R_HV_U]
-    n1 = u.size
-    for i in range(n1):
-        da = u[i] - u1[i]
-        dtn = (theta[i] - th1[i]) * radius[i] * active[i]
-        scratch[i] = math.sqrt(da * da + dtn * dtn)
-    for i in range(n1):
-        inverse[i] = 1.0 / scratch[i] if (stuck[i] == 0.0) & (scratch[i] > 0.0) else 0.0
-    for i in range(n1):
-        d_ax[i] = (u[i] - u1[i]) * inverse[i] if inverse[i] != 0.0 else d_ax[i]
-    for i in range(n1):
-        d_tan[i] = (theta[i] - th1[i]) * radius[i] * active[i] * inverse[i] if inverse[i] != 0.0 else d_tan[i]
+    ra, mu, fa, ft = nodes[R_RA], nodes[R_MU_D], nodes[R_FC_A], nodes[R_FC_T]
+    scratch = nodes[R_NSCR]
     limit = s[P_VSTICK] * dt
     floor = s[P_CONTACT_FLOOR]
     count = 0.0
-    if limit > 0.0:
-        for i in range(1, n1):
-            count += 1.0 if stuck[i] == 0.0 and scratch[i] < limit and normal[i] > floor else 0.0
-    return count
+    held = 0.0
+    for i in range(u.size):
+        held += stuck[i]
+        da = u[i] - u1[i]
+        dtn = (theta[i] - th1[i]) * ra[i]
+        size = math.sqrt(da * da + dtn * dtn)
+        scratch[i] = size
+        sliding = stuck[i] == 0.0
+        new = sliding & (size > 0.0)
+        inverse = 1.0 / size if new else 0.0
+        ax = da * inverse if new else d_ax[i]
+        tn = dtn * inverse if new else d_tan[i]
+        d_ax[i] = ax
+        d_tan[i] = tn
+        m = mu[i] if sliding else 0.0
+        fa[i] = m * ax
+        ft[i] = m * ra[i] * tn
+        count += 1.0 if sliding & (size < limit) & (normal[i] > floor) & (i > 0) else 0.0
+    return count, held
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, **NO_NRT)
 def stick_slow_nodes(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatArray, dt: float) -> None:
     """Stick the nodes :func:`directions_fast` counted, where they are."""
     stuck, stick_u, stick_t, normal = nodes[R_STUCK], nodes[R_STICK_U], nodes[R_STICK_T], nodes[R_NORMAL]
@@ -1806,7 +1990,7 @@ def stick_slow_nodes(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: Flo
             stick_t[i] = theta[i]
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, **NO_NRT)
 def step_fast(nodes: FloatArray, slots: FloatArray, extra: FloatArray, index: IntArray, s: FloatArray,
               w: FloatArray, dt: float, surface_position: float, rotary_command: float) -> int:
     """:func:`step` in the fast arithmetic (the default); ``slots``, ``extra`` (:func:`normal_fast`) for ``pieces``."""
@@ -1835,12 +2019,14 @@ def step_fast(nodes: FloatArray, slots: FloatArray, extra: FloatArray, index: In
         if s[P_BIT_TORQUE] != 0.0:
             omega_bottom = (th1[last] - th2[last]) / s[S_DT1]
             bit_damping = s[P_BIT_TORQUE] / max(abs(omega_bottom), s[P_BIT_REF])
-    stuck = nodes[R_STUCK]
-    count = 0.0
-    if s[P_FRICTION] != 0.0:
+    if s[P_FRICTION] == 0.0:
+        s[S_NSTUCK] = 0.0
+    elif s[S_DIRTY] != 0.0:  # a state load or a stick/slip since the count of after_step_fast
+        stuck = nodes[R_STUCK]
+        count = 0.0
         for i in range(n1):
             count += stuck[i]
-    s[S_NSTUCK] = count
+        s[S_NSTUCK] = count
     td_before = s[S_TD_LIMIT]
     iterations, converged, cur_u, cur_t = iterate_fast(nodes, slots, extra, index, s, w, dt, t, surface_position,
                                                        bit_damping, hv_t_last)
@@ -1860,13 +2046,15 @@ def step_fast(nodes: FloatArray, slots: FloatArray, extra: FloatArray, index: In
     return 0
 
 
-@numba.njit(cache=True, nogil=True)
+@numba.njit(cache=True, nogil=True, **NO_NRT)
 def after_step_fast(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatArray, u1: FloatArray,
                     th1: FloatArray, dt: float, t: float, surface_position: float, rotary_command: float) -> None:
     """:func:`after_step` with the per-node work in :func:`directions_fast` (no division by dt)."""
     surface_events(nodes, s, u, theta, th1, dt, t, surface_position, rotary_command)
     if s[P_FRICTION] == 0.0:
         return
-    if directions_fast(nodes, s, u, theta, u1, th1, dt) > 0.0:
+    sticking, stuck = directions_fast(nodes, s, u, theta, u1, th1, dt)
+    s[S_NSTUCK] = stuck
+    if sticking > 0.0:
         stick_slow_nodes(nodes, s, u, theta, dt)
-        s[S_DIRTY] = 1.0
+        s[S_DIRTY] = 1.0  # and the next step counts the stuck nodes again
