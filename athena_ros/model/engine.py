@@ -708,7 +708,6 @@ class Engine:
         nodes[kernel.R_MU_D] = self.mu_dynamic
         nodes[kernel.R_SRATIO] = self.static_ratio
         nodes[kernel.R_RIGID, :-1] = self.rigid_measure
-        nodes[kernel.R_RA] = mesh.node_radius * mesh.rotation_active
         nodes[kernel.R_BQ] = np.divide(contact.clearance * contact.node_length, ei, out=np.zeros(n1), where=ei > 0)
         index = np.zeros(kernel.I_PIECES + n1 + 1, dtype=np.int64)
         index[kernel.I_PIECES:kernel.I_PIECES + n1] = contact.piece_offset

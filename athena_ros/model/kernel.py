@@ -63,7 +63,7 @@ sample by sample on smooth cases, statistics on stick-slip ones):
   drive change, a new dt), and only then is anything factored
   (:func:`prepare_matrices`, re-using the rows above the first change);
 * an iteration is one vectorised right-hand side (:func:`rhs_fast`, already
-  times the reciprocal pivots; friction from per-node rows ``μ_d·(1 − stuck)·d``,
+  times the reciprocal pivots; friction from per-node rows ``(1 − stuck)·d``,
   :func:`friction_rows`), the substitutions of both systems in the same loops
   (:func:`substitute`: one multiply-add per row, no divisions; a lone axial system
   is split in two blocks coupled by two spikes, :func:`factorize_split`, so that
@@ -201,9 +201,9 @@ R_NSCR = next(_rows)  # scratch of the normal-force pass
 R_MU_D = next(_rows)  # μ_d of each node (friction.intervals; the scalar everywhere without them)
 R_SRATIO = next(_rows)  # μ_s,i / P_MU_S (exactly 1.0 with one factor)
 R_RIGID = next(_rows)  # L_e²·c_e/δ per element at column e (engine._rigid_measure)
-R_RA = next(_rows)  # radius·active: the lever arm of the tangential sliding component (0 where no torque)
-R_FC_A = next(_rows)  # fast path: friction per unit normal force μ_d·(1 − stuck)·d_ax (0 without friction)
-R_FC_T = next(_rows)  # fast path: μ_d·(1 − stuck)·r·active·d_tan (:func:`friction_rows`)
+R_RA = next(_rows)  # fast path: radius·active, the tangential lever arm (0 where no torque; :func:`friction_rows`)
+R_FC_A = next(_rows)  # fast path: the friction direction of each node (1 − stuck)·d_ax (0 without friction)
+R_FC_T = next(_rows)  # fast path: (1 − stuck)·r·active·d_tan (:func:`friction_rows`)
 R_SPIKE = next(_rows)  # fast path: the spikes S₁ (rows < p), S₂ (rows ≥ p) of the split axial system
 # factorisations: the factored matrix (lower, diag, upper) and its factors
 FACTOR_ROWS = 6
@@ -1401,7 +1401,7 @@ def normal_fast(nodes: FloatArray, slots: FloatArray, extra: FloatArray, s: Floa
     (node, a, Δt̂): a node's share of hole splits only at survey stations and
     segment ends, so most nodes have one piece.  One pass over the first pieces,
     the buckling term and the tool, then the few further pieces.  With ``tol > 0``
-    it also returns how many rows' friction change ``ΔR = ΔN·(f_a, f_t)``
+    it also returns how many rows' friction change ``ΔR = μ_d·ΔN·(f_a, f_t)``
     (R_FC_A, R_FC_T) reaches ``tol·margin``: when none, ``‖ΔR‖_∞/margin < tol``
     bounds how far the next iteration would move (:func:`iterate_fast`); counts,
     so that the loops vectorise.
@@ -1436,12 +1436,12 @@ def normal_fast(nodes: FloatArray, slots: FloatArray, extra: FloatArray, s: Floa
         for i in range(n1):
             normal[i] = acc[i]
         return 1.0
-    fa, ft = nodes[R_FC_A], nodes[R_FC_T]
-    limit_a = tol * ma  # |ΔN·f_a| below this moves u by less than tol
+    fa, ft, mu = nodes[R_FC_A], nodes[R_FC_T], nodes[R_MU_D]
+    limit_a = tol * ma  # |μ_d·ΔN·f_a| below this moves u by less than tol
     limit_t = tol * mt if s[P_ROTATION] != 0.0 else math.inf
     beyond = 0.0
     for i in range(n1):
-        dn = acc[i] - normal[i]
+        dn = mu[i] * (acc[i] - normal[i])
         beyond += 1.0 if abs(dn * fa[i]) >= limit_a else 0.0
         beyond += 1.0 if abs(dn * ft[i]) >= limit_t else 0.0
         normal[i] = acc[i]
@@ -1452,10 +1452,11 @@ def normal_fast(nodes: FloatArray, slots: FloatArray, extra: FloatArray, s: Floa
 def rhs_fast(nodes: FloatArray, index: IntArray, s: FloatArray, inline_history: bool) -> None:
     """The iteration's right-hand sides (vectorised): the step's history part, the holds, friction.
 
-    ``R = W − Σ_k α_k·u_{j−k} + H·u_hold − N·f_a`` (torsion: ``−Σ_k τ_k·θ_{j−k} +
-    H_r·θ_hold − N·f_t``) with the friction per unit normal force ``f_a = μ_d·(1 −
-    stuck)·d_ax``, ``f_t = μ_d·(1 − stuck)·r·active·d_tan`` (R_FC_A, R_FC_T,
-    :func:`friction_rows`); the history part from R_HIST_* where β·K damping
+    ``R = W − Σ_k α_k·u_{j−k} + H·u_hold − μ_d·N·f_a`` (torsion: ``−Σ_k τ_k·θ_{j−k} +
+    H_r·θ_hold − μ_d·N·f_t``) with the friction directions ``f_a = (1 − stuck)·d_ax``,
+    ``f_t = (1 − stuck)·r·active·d_tan`` (R_FC_A, R_FC_T, :func:`friction_rows`; μ_d
+    is read here, so that a change of it between steps, a new friction or a
+    geometry that follows the nodes, needs no refresh of those rows); the history part from R_HIST_* where β·K damping
     needs its band product (``inline_history`` False, :func:`history_fast`).  The
     moving hold targets (node 0, the bit's dashpot) are in R_HC_* (:func:`iterate_fast`).
     Stored times the factorisation's reciprocal pivots F_IB (``R·ib``, what the
@@ -1467,7 +1468,7 @@ def rhs_fast(nodes: FloatArray, index: IntArray, s: FloatArray, inline_history: 
     x2 = nodes[R_U + index[I_RING_U + 1]]
     x3 = nodes[R_U + index[I_RING_U + 2]]
     a1, a2, a3, g, hist = nodes[R_AL1], nodes[R_AL2], nodes[R_AL3], nodes[R_GRAVITY], nodes[R_HIST_A]
-    hc, rhs, normal, fa = nodes[R_HC_A], nodes[R_RHS], nodes[R_NORMAL], nodes[R_FC_A]
+    hc, rhs, normal, fa, mu = nodes[R_HC_A], nodes[R_RHS], nodes[R_NORMAL], nodes[R_FC_A], nodes[R_MU_D]
     ia = nodes[R_FAX + F_IB]
     friction = s[P_FRICTION] != 0.0
     three = s[S_WKEY + 3] != 0.0 or s[S_WKEY + 7] != 0.0
@@ -1475,20 +1476,20 @@ def rhs_fast(nodes: FloatArray, index: IntArray, s: FloatArray, inline_history: 
     if not inline_history:
         if friction:
             for i in range(n1):
-                rhs[i] = (hist[i] + hc[i] - normal[i] * fa[i]) * ia[i]
+                rhs[i] = (hist[i] + hc[i] - mu[i] * normal[i] * fa[i]) * ia[i]
         else:
             for i in range(n1):
                 rhs[i] = (hist[i] + hc[i]) * ia[i]
     elif three:
         if friction:
             for i in range(n1):
-                rhs[i] = (g[i] - (a1[i] * x1[i] + a2[i] * x2[i] + a3[i] * x3[i]) + hc[i] - normal[i] * fa[i]) * ia[i]
+                rhs[i] = (g[i] - (a1[i] * x1[i] + a2[i] * x2[i] + a3[i] * x3[i]) + hc[i] - mu[i] * normal[i] * fa[i]) * ia[i]
         else:
             for i in range(n1):
                 rhs[i] = (g[i] - (a1[i] * x1[i] + a2[i] * x2[i] + a3[i] * x3[i]) + hc[i]) * ia[i]
     elif friction:
         for i in range(n1):
-            rhs[i] = (g[i] - (a1[i] * x1[i] + a2[i] * x2[i]) + hc[i] - normal[i] * fa[i]) * ia[i]
+            rhs[i] = (g[i] - (a1[i] * x1[i] + a2[i] * x2[i]) + hc[i] - mu[i] * normal[i] * fa[i]) * ia[i]
     else:
         for i in range(n1):
             rhs[i] = (g[i] - (a1[i] * x1[i] + a2[i] * x2[i]) + hc[i]) * ia[i]
@@ -1503,20 +1504,20 @@ def rhs_fast(nodes: FloatArray, index: IntArray, s: FloatArray, inline_history: 
     if not inline_history:
         if friction:
             for i in range(n1):
-                rr[i] = (hist_t[i] + hct[i] - normal[i] * ft[i]) * it[i]
+                rr[i] = (hist_t[i] + hct[i] - mu[i] * normal[i] * ft[i]) * it[i]
         else:
             for i in range(n1):
                 rr[i] = (hist_t[i] + hct[i]) * it[i]
     elif three:
         if friction:
             for i in range(n1):
-                rr[i] = (hct[i] - (t1[i] * y1[i] + t2[i] * y2[i] + t3[i] * y3[i]) - normal[i] * ft[i]) * it[i]
+                rr[i] = (hct[i] - (t1[i] * y1[i] + t2[i] * y2[i] + t3[i] * y3[i]) - mu[i] * normal[i] * ft[i]) * it[i]
         else:
             for i in range(n1):
                 rr[i] = (hct[i] - (t1[i] * y1[i] + t2[i] * y2[i] + t3[i] * y3[i])) * it[i]
     elif friction:
         for i in range(n1):
-            rr[i] = (hct[i] - (t1[i] * y1[i] + t2[i] * y2[i]) - normal[i] * ft[i]) * it[i]
+            rr[i] = (hct[i] - (t1[i] * y1[i] + t2[i] * y2[i]) - mu[i] * normal[i] * ft[i]) * it[i]
     else:
         for i in range(n1):
             rr[i] = (hct[i] - (t1[i] * y1[i] + t2[i] * y2[i])) * it[i]
@@ -1524,18 +1525,20 @@ def rhs_fast(nodes: FloatArray, index: IntArray, s: FloatArray, inline_history: 
 
 @numba.njit(cache=True, nogil=True, **NO_NRT, fastmath=FAST_MATH)
 def friction_rows(nodes: FloatArray, s: FloatArray) -> None:
-    """R_FC_A, R_FC_T: the friction per unit normal force of each node, ``μ_d·(1 − stuck)·(d_ax, r·active·d_tan)``.
+    """R_FC_A, R_FC_T: the friction direction of each node, ``(1 − stuck)·(d_ax, r·active·d_tan)``; R_RA = r·active.
 
     Refreshed wherever the sliding directions or the stuck flags change: every step
     (:func:`directions_fast`, which computes the same products) and with the matrices
-    (:func:`prepare_matrices`, which runs after any stick, slip or state load).  Zero
-    without friction.
+    (:func:`prepare_matrices`, which runs after any stick, slip, state load or change
+    of the mesh).  Zero without friction.
     """
-    stuck, d_ax, d_tan, mu, ra = nodes[R_STUCK], nodes[R_DIR_AX], nodes[R_DIR_TAN], nodes[R_MU_D], nodes[R_RA]
+    stuck, d_ax, d_tan = nodes[R_STUCK], nodes[R_DIR_AX], nodes[R_DIR_TAN]
+    radius, active, ra = nodes[R_RADIUS], nodes[R_ACTIVE], nodes[R_RA]
     fa, ft = nodes[R_FC_A], nodes[R_FC_T]
     on = 1.0 if s[P_FRICTION] != 0.0 else 0.0
     for i in range(stuck.size):
-        m = mu[i] * (1.0 - stuck[i]) * on
+        ra[i] = radius[i] * active[i]
+        m = (1.0 - stuck[i]) * on
         fa[i] = m * d_ax[i]
         ft[i] = m * ra[i] * d_tan[i]
 
@@ -1950,7 +1953,7 @@ def directions_fast(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: Floa
     needed, and none blocks the vectoriser.
     """
     stuck, d_ax, d_tan, normal = nodes[R_STUCK], nodes[R_DIR_AX], nodes[R_DIR_TAN], nodes[R_NORMAL]
-    ra, mu, fa, ft = nodes[R_RA], nodes[R_MU_D], nodes[R_FC_A], nodes[R_FC_T]
+    ra, fa, ft = nodes[R_RA], nodes[R_FC_A], nodes[R_FC_T]
     scratch = nodes[R_NSCR]
     limit = s[P_VSTICK] * dt
     floor = s[P_CONTACT_FLOOR]
@@ -1969,7 +1972,7 @@ def directions_fast(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: Floa
         tn = dtn * inverse if new else d_tan[i]
         d_ax[i] = ax
         d_tan[i] = tn
-        m = mu[i] if sliding else 0.0
+        m = 1.0 if sliding else 0.0
         fa[i] = m * ax
         ft[i] = m * ra[i] * tn
         count += 1.0 if sliding & (size < limit) & (normal[i] > floor) & (i > 0) else 0.0
