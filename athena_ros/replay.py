@@ -57,8 +57,13 @@ It writes into ``OUT`` (``out_dir``), in the units of ``--units``
 * ``replay.png`` — predicted (and measured) hook load, surface torque,
   downhole tension and torque against time (klbf and ft·lbf, or kN and kN·m);
 * ``summary.json`` — counts, timing, comparison statistics (bias, RMS, max
-  error, R²; in the CSV unit, with a ``display`` block in klbf / kN), alarms,
-  and any problem with the bag.
+  error, R²; in the CSV unit, with a ``display`` block in klbf / kN), the twin
+  core's residuals (``residuals``: measured − predicted at each reading's time,
+  count / mean / RMS / max in SI, as the live node's ``/diagnostics``;
+  :mod:`athena_ros.twin.residuals`), the live calibration's estimates
+  (``friction_estimates``, with ``calibration_window`` > 0), alarms, and any
+  problem with the bag.  The output bag also holds ``surface/hookload/residual``,
+  ``surface/torque/residual`` and ``friction/estimate``.
 """
 
 from __future__ import annotations
@@ -82,8 +87,10 @@ from athena_ros.outdir import writing
 from athena_ros.plottext import literal_text, plot_text
 from athena_ros.run import NS, Sample
 from athena_ros.twin import joint_states, topics
+from athena_ros.twin.calibration import Estimate
 from athena_ros.twin.core import AlarmEvent, InputKind, TwinCore, TwinSettings
-from athena_ros.twin.messages import write_sample
+from athena_ros.twin.messages import StringMdWatch, write_sample
+from athena_ros.twin.residuals import Residual
 from athena_ros.units import DISPLAY_UNITS, OUTPUT_UNITS, Quantity, UnitSystem
 
 _KIND_BY_TOPIC = {kind.topic: kind for kind in InputKind}
@@ -325,6 +332,13 @@ class ReplayResult:
     plot: dict[str, Envelope] = field(default_factory=dict)
     units: UnitSystem = UnitSystem.SI
     max_messages_held: int = 0
+    #: The twin core's residual statistics (measured − predicted at the measurement's time, SI):
+    #: :meth:`athena_ros.twin.residuals.ResidualTracker.summary`, as the live node's ``/diagnostics``.
+    residuals: dict[str, Any] = field(default_factory=dict)
+    #: Every residual, with ``keep_samples`` (:class:`~athena_ros.twin.residuals.Residual`, stamp order per signal).
+    residual_series: list[Residual] = field(default_factory=list)
+    #: Live calibration estimates (``calibration_window`` > 0; athena_ros.twin.calibration), in bag time.
+    estimates: list[Estimate] = field(default_factory=list)
 
     @property
     def time(self) -> np.ndarray:
@@ -393,11 +407,11 @@ class ReplayFiles:
         self._handles.clear()
 
 
-def _first_motion_input(path: Path) -> tuple[bool, set[str], int]:
+def _first_motion_input(path: Path, messages: Sequence[bags.BagMessage] | None = None) -> tuple[bool, set[str], int]:
     """Whether the bag has a motion input (read up to the first one), else the topics seen and how many messages."""
     seen: set[str] = set()
     count = 0
-    for m in bags.iter_bag(path, decode=False):
+    for m in bags.iter_bag(path, decode=False) if messages is None else messages:
         kind = _route(m)
         if (kind is not None and kind.drives_model) or _is_joint_state(m):
             return True, seen, count + 1
@@ -431,6 +445,7 @@ def replay_bag(
     units: UnitSystem = UnitSystem.SI,
     scenario_record: bags.ScenarioRecord | None = None,
     plot_buckets: int = PLOT_BUCKETS,
+    messages: Sequence[bags.BagMessage] | None = None,
 ) -> ReplayResult:
     """Run the twin core over a bag's inputs in bag time (see the module docstring).
 
@@ -439,13 +454,15 @@ def replay_bag(
     (after the run: the damage is found where the stream reaches it).
     ``max_gap`` (s of bag time) bounds how much of an empty stretch is stepped.
     ``files`` streams the CSVs; ``keep_samples`` keeps every sample in the result;
-    ``scenario_record`` goes into the output bag.
+    ``scenario_record`` goes into the output bag.  ``messages``: the bag's messages read already (in
+    log-time order; decoded ones are not decoded again), replayed instead of reading ``bag_path``
+    (``athena calibrate`` replays one bag many times).
     """
     if not (math.isfinite(max_gap) and max_gap >= 0.0):
         msg = f"max_gap must be a finite number of seconds, at least 0 (got {max_gap!r})"
         raise InputError(msg)
     path = Path(bag_path)
-    has_motion, seen, count = _first_motion_input(path)
+    has_motion, seen, count = _first_motion_input(path, messages)
     if count == 0:
         msg = f"bag {path} has no readable messages"
         raise BagError(msg)
@@ -455,7 +472,7 @@ def replay_bag(
         raise BagError(msg)
     run = _Run(scenario, settings, path, max_gap=max_gap, keep_samples=keep_samples, files=files,
                units=units, plot_buckets=plot_buckets)
-    stream = bags.iter_bag(path, decode=False)
+    stream: Any = bags.iter_bag(path, decode=False) if messages is None else _Listed(messages)
     writer = None
     wall = time.perf_counter()
     try:
@@ -487,6 +504,16 @@ def replay_bag(
     return run.result(wall, stream.problem, stream.max_held)
 
 
+class _Listed:
+    """Messages read already, iterated as a :class:`~athena_ros.bag.BagStream` (no problem, nothing held)."""
+
+    def __init__(self, messages: Sequence[bags.BagMessage]) -> None:
+        self.messages, self.problem, self.max_held = messages, None, 0
+
+    def __iter__(self) -> Iterator[bags.BagMessage]:
+        return iter(self.messages)
+
+
 class _Run:
     """The state of one replay: the core, its drains into the sinks, the comparisons and the plot envelopes."""
 
@@ -499,6 +526,8 @@ class _Run:
         self.t0 = 0
         self.end_ns = 0
         self.samples: list[Sample] = []
+        self.residual_list: list[Residual] = []
+        self.estimates: list[Estimate] = []
         self.sample_count = 0
         self.alarms: list[AlarmEvent] = []
         self.gaps: list[Gap] = []
@@ -518,6 +547,10 @@ class _Run:
     def start(self, t0: int) -> None:
         self.t0 = t0
         self.core = TwinCore(self.scenario, self.settings)
+        #: string/md again in the output bag when nodes enter or leave (the live node's rule)
+        self.md_watch = StringMdWatch(initial=self.core.topology_version)
+        if self.core.calibrator is not None:  # live calibration inline: deterministic, in bag time
+            self.core.calibrator.background = False
         self.core.start(t0)
 
     def input(self, kind: InputKind, m: bags.BagMessage, value: float | None = None,
@@ -593,9 +626,22 @@ class _Run:
             for kind, field_name, *_ in _COMPARED:
                 self.comparisons[kind.value].sample(t, getattr(s, field_name))
             if self.writer is not None:
+                md = self.md_watch.due(s)
+                if md is not None:
+                    self.writer.write(topics.STRING_MD.bag_name, s.stamp_ns, bags.float64_array(md))
                 write_sample(self.writer, s)
         self.alarms.extend(events)
+        residuals = core.pop_residuals()
+        estimates = core.pop_estimates()
+        self.estimates.extend(estimates)
+        if self.keep:
+            self.residual_list.extend(residuals)
         if self.writer is not None:
+            for e in estimates:
+                self.writer.write(topics.FRICTION_ESTIMATE.bag_name, e.stamp_ns, estimate_message(e))
+            for r in residuals:
+                self.writer.write(r.topic if r.topic.startswith("/") else "/" + r.topic, r.stamp_ns,
+                                  bags.float64(r.value))
             for a in events:
                 self.writer.write(topics.ALARMS.bag_name, a.stamp_ns, bags.string(a.line))
 
@@ -627,7 +673,21 @@ class _Run:
             plot=self.plot,
             units=self.units,
             max_messages_held=held,
+            residuals=core.residuals.summary(),
+            residual_series=self.residual_list,
+            estimates=self.estimates,
         )
+
+
+def estimate_message(estimate: Estimate) -> Any:
+    """``friction/estimate`` as a rosbags std_msgs/Float64MultiArray: [μ, σ] per factor, two labelled dims."""
+    types = bags.typestore().types
+    dim = types["std_msgs/msg/MultiArrayDimension"]
+    factors, columns = estimate.labels
+    n = len(estimate.values)
+    layout = types["std_msgs/msg/MultiArrayLayout"](dim=[dim(label=factors, size=n, stride=2 * n),
+                                                         dim(label=columns, size=2, stride=2)], data_offset=0)
+    return types[topics.FLOAT64_ARRAY](layout=layout, data=np.array(estimate.data, dtype=np.float64))
 
 
 def _input_value(value: Any, message: bags.BagMessage) -> float:
@@ -744,6 +804,12 @@ def summary_dict(result: ReplayResult, scenario_name: str, *, units: UnitSystem 
         "inputs_used": result.inputs_used,
         "inputs_rejected": result.rejected,
         "comparisons": [c.as_dict(units) for c in result.comparisons],
+        "residuals": result.residuals,
+        "friction_estimates": [{"time_s": (e.stamp_ns - result.t0_ns) / NS,
+                                "window_start_s": (e.window_start_ns - result.t0_ns) / NS,
+                                "names": list(e.names), "values": list(e.values),
+                                "sigmas": [x if math.isfinite(x) else None for x in e.sigmas]}
+                               for e in result.estimates],
         "alarms": [{"time_s": (a.stamp_ns - result.t0_ns) / NS, "line": a.line} for a in result.alarms],
         "divergences": result.divergences,
         "gaps": [g.as_dict() for g in result.gaps],

@@ -99,6 +99,7 @@ docs/physics-notes.md gives the argument and the numbers.
 
 from __future__ import annotations
 
+import copy
 import enum
 import math
 from dataclasses import dataclass, field
@@ -108,8 +109,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from athena_ros.errors import ConvergenceError
-from athena_ros.model import kernel
-from athena_ros.model.config import BottomCondition, InitialState, Scenario, SectionKind
+from athena_ros.model import geometry_update, kernel, payout
+from athena_ros.model.config import BottomCondition, FrictionSpec, InitialState, Scenario, SectionKind
 from athena_ros.model.contact import ContactModel, build_contact_model
 from athena_ros.model.elements import (
     AcceleratorModel,
@@ -262,6 +263,7 @@ class State:
     bottom_torque: float = 0.0  # what the bottom condition resists the bottom node's rotation with, N·m
     iterations: int = 0
     converged: bool = True
+    on_bottom: bool = False  # the bottom node stands on TD (held there by bottom_axial_hold; it can lift off)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -274,7 +276,29 @@ class Event:
 
 
 class Engine:
-    """The string model of one scenario, stepped by the caller (``simulate`` or the live twin)."""
+    """The string model of one scenario, stepped by the caller (``simulate`` or the live twin).
+
+    **A string that moves through the surface** (model.md §8, issue 10; :mod:`athena_ros.model.payout`,
+    docs/moving-string.md): ``SurfaceCommand.velocity``/``position`` pays rest length of the top
+    section in (+) or pulls it out (−).  Between splits no matrix changes: node 0 is a material node
+    held by the surface hold and the material above it (the *stub*, < one element) moves with the
+    surface, its weight on the hook and its stretch in the hold target; past one element of payout
+    the stub becomes a new top element (split), pulled half an element out of the hole the top
+    element leaves the mesh (merge), with momentum and the tension field carried over (payout.py).
+    The API that follows the string (all current after every step):
+
+    * :attr:`node_md` (n_nodes,) current MD of every node, m (node 0: the stub's length below the
+      surface, in [−h/2, h)); :attr:`n_nodes`; :attr:`tool_md` (= ``node_md[-1]``);
+      :attr:`length_in_hole` (rest length in the hole = initial + :attr:`payout`, exact);
+    * :attr:`topology_version` (+1 on every split/merge: a caller caching per-node or per-element
+      arrays, e.g. ``section_nodes()`` ranges or breaking loads from ``mesh``, refreshes them then);
+      ``mesh`` is replaced by the mesh of the string now in the hole (``mesh.node_md``: rest length
+      from node 0), ``probe_nodes`` updated in place (named sections, cablehead and bottom follow
+      their material node; ``md`` probes the node nearest their fixed MD);
+    * after every split/merge :meth:`refresh_geometry` is called (the geometry at the nodes' MDs);
+    * pulling out past the top section records the event ``pulled_out`` and raises
+      :class:`~athena_ros.errors.PulledOutError` (exit 1) before the step.
+    """
 
     def __init__(self, scenario: Scenario, *, fast_arithmetic: bool = True) -> None:
         """Set the model of ``scenario`` up at t = 0.
@@ -366,6 +390,11 @@ class Engine:
         self.initial_theta = initial.theta[0].copy()
         self.surface_origin = float(initial.u[0][0])
         self._scalars[kernel.P_U0_BOTTOM] = self.initial_u_bottom
+        # Issue 10: the hole bottom (kernel.hole_bottom) and the geometry that follows the nodes (refresh_geometry).
+        self._scalars[kernel.P_TD_U] = geometry_update.td_displacement(self)
+        self._geometry_follower = geometry_update.GeometryFollower(self)
+        # Issue 10: payout and pull-in at the surface, material coordinates (payout.py; must come last).
+        self._spool = payout.Spool(self)
         self._last_dt = scenario.solver.dt
 
     # ------------------------------------------------------------------ set-up
@@ -376,7 +405,55 @@ class Engine:
 
     @property
     def node_md(self) -> FloatArray:
-        return self.mesh.node_md
+        """Current MD of every node, m, shape (n_nodes,): rest MD plus the displacement since (payout.py)."""
+        return self._spool.node_md(self)
+
+    @property
+    def n_nodes(self) -> int:
+        """Nodes in the mesh now (changes as elements split and merge at the surface)."""
+        return self.mesh.n_nodes
+
+    @property
+    def length_in_hole(self) -> float:
+        """Rest length of string in the hole, m: the initial length plus the payout (exact)."""
+        return self._spool.length_in_hole
+
+    @property
+    def payout(self) -> float:
+        """Rest length of the top section paid into the hole since t = 0, m (− pulled out)."""
+        return self._spool.payout
+
+    @property
+    def tool_md(self) -> float:
+        """Current MD of the bottom node, m (``node_md[-1]``)."""
+        nodes, index = self._nodes, self._index
+        return float(self._spool.offset[-1] + nodes[kernel.R_U + index[kernel.I_RING_U], -1])
+
+    @property
+    def topology_version(self) -> int:
+        """Incremented on every split/merge at the surface: a caller caching per-node arrays refreshes them."""
+        return self._spool.version
+
+    def set_friction(self, friction: FrictionSpec) -> None:
+        """Friction factors from the next step on (live calibration, twin/calibration.py): each node's μ_d
+        and μ_s as set-up computes them (:func:`~athena_ros.model.friction.node_factors`); the state (stuck
+        nodes, slide directions, the string's position) is kept.  The engine must have been built with
+        friction (a friction-free engine skips the contact work): ValueError otherwise, or if ``friction``
+        switches stick-slip on or off.
+        """
+        mu_dynamic, mu_static = node_factors(self.mesh, friction)
+        stick_slip = friction.static is not None or any(i.static is not None for i in friction.intervals)
+        if not self.friction_on or not bool(np.any(mu_dynamic > 0.0)) or stick_slip != self.stick_slip:
+            msg = "set_friction: the engine's friction can be changed, not switched on or off (nor its stick-slip)"
+            raise ValueError(msg)
+        self.mu_dynamic = mu_dynamic
+        self.mu_static = float(mu_static.max()) if mu_static.size else 0.0
+        self.static_ratio = mu_static / self.mu_static if self.mu_static > 0.0 else np.ones_like(mu_static)
+        self.sticking_velocity = friction.sticking_velocity
+        self._nodes[kernel.R_MU_D] = self.mu_dynamic
+        self._nodes[kernel.R_SRATIO] = self.static_ratio
+        self._scalars[kernel.P_MU_S] = self.mu_static
+        self._scalars[kernel.P_VSTICK] = self.sticking_velocity
 
     def pop_events(self) -> list[Event]:
         """The events (:class:`Event`) recorded since the last call, oldest first, and forget them.
@@ -387,6 +464,60 @@ class Engine:
         """
         drained, self.events = self.events, []
         return drained
+
+    # ------------------------------------------------------------------ copies (forecast, what-if)
+
+    #: Attributes a fork shares with its original instead of copying: the scenario and the well path
+    #: (immutable: the hole does not change).  Everything else (every flat array, the mesh, geometry and
+    #: contact model a moving string updates, the caches, the events, any attribute added later) is copied.
+    FORK_SHARED = ("scenario", "path")
+
+    def fork(self) -> Engine:
+        """An independent engine in this engine's state, now (``athena forecast``, the live forecast).
+
+        ``copy.deepcopy`` of the engine with the :data:`FORK_SHARED` objects shared: every numpy
+        array (the kernel's flat state with its cached factorisations, the model rows), the Python-side
+        state (events, weight cache, whatever attributes the engine has) is copied, so stepping the
+        fork N steps gives bit for bit what stepping this engine N steps gives, and never changes this
+        engine (test_forecast.py).  Generic on purpose: a new attribute is copied without a change here;
+        one that must be shared for speed has to be immutable during a step to join FORK_SHARED.
+        About 0.5 ms for 1,000 elements.
+        """
+        memo: dict[int, object] = {}
+        for name in self.FORK_SHARED:
+            if name in self.__dict__:
+                value = self.__dict__[name]
+                memo[id(value)] = value
+        return copy.deepcopy(self, memo)
+
+    @property
+    def bottom_force(self) -> float:
+        """What the bottom condition pulls the bottom node downhole with after the last step, N (a scalar read)."""
+        return float(self._scalars[kernel.S_BOT_F])
+
+    def checkpoint(self) -> Engine:
+        """A saved copy of the current state (a :meth:`fork` not to be stepped): :meth:`restore` returns to it."""
+        return self.fork()
+
+    def restore(self, checkpoint: Engine) -> None:
+        """Go back to ``checkpoint`` (from :meth:`checkpoint`; it stays usable for another restore).
+
+        Arrays of the same shape are written in place (views of them stay valid); anything else
+        (an array whose size changed with the string's length, a Python attribute) is replaced by a copy.
+        """
+        if not isinstance(checkpoint, Engine) or checkpoint.scenario is not self.scenario:
+            msg = "restore takes a checkpoint of an engine of the same scenario"
+            raise ValueError(msg)
+        copied = checkpoint.fork().__dict__
+        for name in [n for n in self.__dict__ if n not in copied]:
+            del self.__dict__[name]
+        for name, value in copied.items():
+            mine = self.__dict__.get(name)
+            if (isinstance(mine, np.ndarray) and isinstance(value, np.ndarray) and mine.shape == value.shape
+                    and mine.dtype == value.dtype and mine.flags.writeable):
+                np.copyto(mine, value)
+            else:
+                self.__dict__[name] = value
 
     def _jar_model(self) -> JarModel | None:
         e = self.mesh.jar_element
@@ -794,6 +925,7 @@ class Engine:
         s[kernel.S_BOT_TQ] = state.bottom_torque
         s[kernel.S_ITER] = state.iterations
         s[kernel.S_CONV] = state.converged
+        s[kernel.S_TD_DOWN] = state.on_bottom
         s[kernel.S_DIRTY] = 1.0
         s[kernel.S_NCUR] = 0.0
         s[kernel.S_WKEY:kernel.S_WKEY + 8] = math.nan
@@ -859,6 +991,7 @@ class Engine:
             bottom_torque=float(s[kernel.S_BOT_TQ]),
             iterations=int(s[kernel.S_ITER]),
             converged=bool(s[kernel.S_CONV]),
+            on_bottom=bool(s[kernel.S_TD_DOWN]),
         )
 
     @property
@@ -917,12 +1050,8 @@ class Engine:
         if not (dt > 0.0 and math.isfinite(dt)):
             raise ValueError(f"time step must be positive and finite, got {dt!r}")
         s = self._scalars
-        if command.position is not None:
-            surface_position = self.surface_origin + command.position
-        elif command.velocity is not None:
-            surface_position = float(s[kernel.S_SURF_POS]) + command.velocity * dt
-        else:
-            surface_position = float(s[kernel.S_SURF_POS])
+        # Payout (+) / pull-in (−) of the top section: node 0's hold target (payout.py; may raise PulledOutError).
+        surface_position = self._spool.target(self, dt, command)
         rotary = command.rotary_speed if command.rotary_speed is not None else 0.0
         w = self._weights(dt, float(s[kernel.S_DT1]), float(s[kernel.S_DT2]))
         if self._fast_arithmetic:
@@ -931,6 +1060,10 @@ class Engine:
             bad = kernel.step(self._nodes, self._pieces, self._index, s, w, dt, surface_position, rotary)
         self._state_view = None
         self._last_dt = dt
+        if not bad and (s[kernel.S_GEO_DUE] or self._nodes.shape[1] != self._geometry_follower.n_nodes):
+            self.refresh_geometry()
+        if not bad:
+            self._spool.after_step(self)  # the stub's weight on the hook; splits and merges (payout.py)
         if s[kernel.S_NEV]:
             self._collect_events()
         if bad:
@@ -940,6 +1073,20 @@ class Engine:
                 f"the solution diverged at t = {t:.6g} s, node {node} (md {self.mesh.node_md[node]:.1f} m): "
                 "try a smaller dt or element length"
             )
+
+    def refresh_geometry(self) -> None:
+        """Recompute every per-node row that depends on where the node is in the hole (issue 10).
+
+        From each node's current MD (:func:`geometry_update.current_node_md`): the along-hole
+        weight, the contact pieces, buckling loads, tool bending and the friction factors of
+        ``friction.intervals``; no matrix depends on them (nothing is re-factored).  :meth:`step`
+        calls it when some node has moved by more than ``geometry_update.REFRESH_FRACTION`` of
+        the smallest geometry scale since the last refresh (geometry_update.py: the rule, its
+        cost and why it does not move results); a caller may call it any time (after moving
+        nodes itself, e.g. a split or merge at the surface).
+        """
+        self._state_view = None
+        self._geometry_follower.refresh(self)
 
     def _collect_events(self) -> None:
         s = self._scalars
@@ -955,6 +1102,10 @@ class Engine:
                 event = Event(time=time, kind="torque_limit", detail=f"surface torque reached {limit or 0.0:.0f} N·m")
             elif code_int == kernel.EV_BOTTOM_RELEASE:
                 event = Event(time=time, kind="bottom_release", detail=f"bottom broke free at {value:.0f} N")
+            elif code_int == kernel.EV_TD_TAG:
+                event = Event(time=time, kind="td_tag", detail="the tool sets down on TD")
+            elif code_int == kernel.EV_TD_LIFT_OFF:
+                event = Event(time=time, kind="td_lift_off", detail="the tool lifts off TD")
             elif code_int == kernel.EV_SPEED_CONTROL:
                 event = Event(time=time, kind="speed_control", detail="top drive back to speed control")
             else:
@@ -980,6 +1131,10 @@ class Engine:
         i_t = int(np.argmax(element_tension))
         i_q = int(np.argmax(np.abs(element_torque)))
         element_md = mesh.element_md
+        if self._spool.payout != 0.0 or self._spool.version:  # the string moved through the surface
+            current = self.node_md
+            element_md = 0.5 * (current[:-1] + current[1:])
+            self._spool.update_md_probes(self)
         jar_force = 0.0
         jar_pos = 0.0
         jar_state = _JAR_STATES[int(s[kernel.S_JAR_STATE])]
@@ -1021,10 +1176,10 @@ class Engine:
             converged=bool(s[kernel.S_CONV]),
             top_drive_mode=(TopDriveMode.TORQUE_LIMIT if s[kernel.S_TD_LIMIT] else TopDriveMode.SPEED).value,
             buckling=self.contact.buckling_state(tension),
-            probe_nodes=self.probe_nodes,
+            probe_nodes=dict(self.probe_nodes),  # a copy: splits and merges renumber the nodes
             tension_at_node=tension_at_node,
             torque_at_node=torque_at_node,
-            bottom_held=not math.isnan(s[kernel.S_BOT_AX]),
+            bottom_held=not math.isnan(s[kernel.S_BOT_AX]) and not s[kernel.S_TD_DOWN],
         )
 
 

@@ -80,6 +80,7 @@ for ``alarm_clear_hold`` seconds of model time.
 
 from __future__ import annotations
 
+import dataclasses
 import enum
 import math
 import time
@@ -90,15 +91,18 @@ from typing import NamedTuple
 
 import numpy as np
 
+import athena_ros.depth as depth
 from athena_ros import limits
-from athena_ros.errors import ConvergenceError, InputError
+from athena_ros.errors import ConvergenceError, InputError, PulledOutError
 from athena_ros.model import si
 from athena_ros.model.config import Scenario, SectionKind
 from athena_ros.model.engine import Engine, Event, Snapshot, SurfaceCommand
 from athena_ros.run import NS, Cadence, Run, Sample, StepResult
-from athena_ros.twin import topics
+from athena_ros.twin import fastcheck, topics
+from athena_ros.twin.calibration import CalibrationSettings, Estimate, LiveCalibrator, applicable, friction_with
+from athena_ros.twin.depth import PULLED_OUT, DepthAlarms, DepthAlarmSettings, node_caches, payout, topology_changed
 from athena_ros.twin.diagnostics import DiagnosticEntry
-from athena_ros.twin.messages import default_downhole_node
+from athena_ros.twin.residuals import Residual, ResidualSettings, ResidualTracker
 from athena_ros.twin.topics import TopicSpec
 
 OK, WARN, ERROR, STALE = 0, 1, 2, 3
@@ -202,7 +206,7 @@ class TwinSettings:
 
     ``publish_interval`` is the model time between output samples (1 /
     ``publish_rate``), rounded to a whole number of steps.  ``downhole_probe``
-    empty means :func:`default_downhole_node`.  ``safe_working_load`` None
+    empty means :func:`athena_ros.depth.downhole_node` (the top of the first tool-like section).  ``safe_working_load`` None
     switches that alarm off.  ``breaking_load_factor``: a tension beyond this
     multiple of a section's estimated breaking load is an implausible model
     state.  ``max_pending`` bounds the samples and alarm lines kept for
@@ -221,6 +225,12 @@ class TwinSettings:
     breaking_load_factor: float = 3.0
     max_pending: int | None = None
     limits: InputLimits = field(default_factory=InputLimits)
+    #: Tool near TD / near the surface: the alarm distances (:mod:`athena_ros.twin.depth`).
+    depth_alarms: DepthAlarmSettings = field(default_factory=DepthAlarmSettings)
+    #: Measured vs predicted: deviation thresholds and hold (:mod:`athena_ros.twin.residuals`).
+    residuals: ResidualSettings = field(default_factory=ResidualSettings)
+    #: Live calibration: rolling friction estimate (:mod:`athena_ros.twin.calibration`; window 0 = off).
+    calibration: CalibrationSettings = field(default_factory=CalibrationSettings)
 
     def __post_init__(self) -> None:
         checks = [
@@ -332,7 +342,9 @@ RECENT_EVENTS = 256
 #: How long (model time) the model status stays ERROR after a re-initialisation, s.
 MODEL_ERROR_HOLD = 10.0
 #: Alarm codes (prefixes) that are conditions set and cleared explicitly, never by the hold time.
-HELD_ALARMS = ("STALE INPUT ", "INPUT TIMEOUT ", "NO CLOCK", "REAL TIME")
+HELD_ALARMS = ("STALE INPUT ", "INPUT TIMEOUT ", "NO CLOCK", "REAL TIME", "DEVIATION ")
+#: The measured inputs and the residual signal each is (:mod:`athena_ros.twin.residuals`).
+_RESIDUAL_SIGNAL = {InputKind.HOOKLOAD: "hookload", InputKind.TORQUE: "torque"}
 
 
 @dataclass
@@ -406,12 +418,13 @@ class TwinCore:
                 names = ", ".join(sorted(self.probe_nodes))
                 msg = f"downhole_probe {settings.downhole_probe!r} is not a probe of the scenario (probes: {names})"
                 raise InputError(msg)
-            self.downhole_node = self.probe_nodes[settings.downhole_probe]
+            downhole = self.probe_nodes[settings.downhole_probe]
         else:
-            self.downhole_node = default_downhole_node(scenario, self.node_md)
+            downhole = depth.downhole_node(scenario, engine)
         self.bottom_node = int(self.node_md.size - 1)
-        self._sections = section_node_ranges(scenario, self.node_md)
-        self._cablehead = cablehead_node(scenario, self.node_md)
+        caches = node_caches(scenario, engine)  # twin/depth.py: refreshed when nodes enter or leave
+        self._sections, self._cablehead, self._topology = caches.sections, caches.cablehead, caches.topology_version
+        self._depth_alarms = DepthAlarms(scenario.well.depth)
         self._dt_ns = settings.dt_ns
         self._dt = self._dt_ns / NS
         self._t0_ns: int | None = None
@@ -424,10 +437,15 @@ class TwinCore:
         self._alarm_events: deque[AlarmEvent] = deque()
         self._alarms: dict[str, _Alarm] = {}
         #: The one driver: engine, model steps, iteration statistics, output cadence, events.
-        self._run = Run(engine, output_interval=self._publish_interval(settings), downhole_node=self.downhole_node)
+        self._run = Run(engine, output_interval=self._publish_interval(settings), downhole_node=downhole,
+                        downhole_probe=settings.downhole_probe or None)
         self._element_md = 0.5 * (self.node_md[:-1] + self.node_md[1:])
         self.breaking_load = element_breaking_load(self.engine)
         self._inverse_breaking = 1.0 / self.breaking_load
+        self._screen_setup()
+        #: The last :meth:`command` and the ROS times (ns) it holds for (see there).
+        self._command: SurfaceCommand | None = None
+        self._command_span = (0, -1)
         #: Recent engine events (jar fire, bit stick, ...), oldest dropped.
         self.recent_events: deque[Event] = deque(maxlen=RECENT_EVENTS)
         # statistics
@@ -442,11 +460,40 @@ class TwinCore:
         self.coalesced_inputs = 0
         self.load_ratio = 0.0
         self.startup_step_cost: float | None = None
+        #: Measured − predicted hook load and torque, their statistics and the DEVIATION alarms.
+        self.residuals = ResidualTracker(settings.residuals)
+        #: Live calibration (twin/calibration.py), None while calibration_window is 0.
+        self.calibrator: LiveCalibrator | None = None
+        if settings.calibration.enabled:
+            self.calibrator = LiveCalibrator(scenario, settings.calibration, make_core=self._trial_core)
+        self._estimates: deque[Estimate] = deque(maxlen=RECENT_EVENTS)
 
     # -- the run
     @property
     def engine(self) -> Engine:
         return self._run.engine
+
+    @property
+    def topology_version(self) -> int:
+        """The engine's topology version of :attr:`node_md` (twin/depth.py)."""
+        return self._topology
+
+    @property
+    def downhole_node(self) -> int:
+        """The node ``downhole/tension`` reads now (it follows the string: :attr:`Run.downhole_node`)."""
+        return self._run.downhole_node
+
+    def _refresh_nodes(self) -> None:
+        """Nodes entered or left at the surface (payout / pull-in) or a new engine: rebuild what depends on
+        the node count (twin/depth.py :class:`~athena_ros.twin.depth.NodeCaches`)."""
+        caches = node_caches(self.scenario, self.engine)
+        self.node_md = caches.node_md
+        self.bottom_node = int(caches.node_md.size - 1)
+        self._sections, self._cablehead, self._topology = caches.sections, caches.cablehead, caches.topology_version
+        self._element_md = caches.element_md
+        self.breaking_load = element_breaking_load(self.engine)
+        self._inverse_breaking = 1.0 / self.breaking_load
+        self._screen_setup()
 
     @property
     def settings(self) -> TwinSettings:
@@ -460,6 +507,10 @@ class TwinCore:
             cadence.due(self.model_time, self._dt)  # the next output after the current state
             self._run.cadence = cadence
         self._settings = settings
+        self._command = None  # input_timeout may have changed
+        self.residuals.settings = settings.residuals
+        if self.calibrator is not None:
+            self.calibrator.settings = settings.calibration
 
     def _publish_interval(self, settings: TwinSettings) -> float:
         """Model time between samples: a whole number of steps (every ``publish_every``-th step)."""
@@ -560,6 +611,8 @@ class TwinCore:
             if deadline is not None and time.perf_counter() > deadline:
                 break
         self._update_input_levels(clock_ns)
+        if self.calibrator is not None:
+            self._calibrate()
         return AdvanceReport(steps, skipped, clock_ns - self.model_stamp_ns)
 
     def _skip(self, skipped: int, clock_ns: int) -> None:
@@ -662,6 +715,8 @@ class TwinCore:
             if at < self.model_stamp_ns:
                 self.late_inputs += 1
                 at = self.model_stamp_ns
+        if self.calibrator is not None and self._t0_ns is not None:
+            self.calibrator.record(at, kind, number)
         if kind.drives_model:
             self._pending.append(_Pending(at, kind, number, reanchor))
             if len(self._pending) > MAX_PENDING_INPUTS:
@@ -669,6 +724,9 @@ class TwinCore:
         else:
             entry.value = number
             entry.stamp_ns = at
+            if self._t0_ns is not None:
+                self.residuals.measurement(_RESIDUAL_SIGNAL[kind], number, at)
+                self._compare_measured()  # at once when the model is at its stamp already (a replay)
         return None
 
     def count_dropped(self, kind: InputKind, count: int) -> None:
@@ -752,6 +810,7 @@ class TwinCore:
                 continue
             kind, value = item.kind, item.value
             entry = self._inputs[kind]
+            self._command = None
             if kind in (InputKind.WINCH_VELOCITY, InputKind.WINCH_POSITION) and kind is not self._axial_mode:
                 self._switch_axial_mode(kind, value)
             elif item.reanchor and kind is InputKind.WINCH_POSITION and entry.value is not None:
@@ -777,7 +836,18 @@ class TwinCore:
         return age is not None and age > round(self.settings.input_timeout * NS)
 
     def command(self, at_ns: int) -> SurfaceCommand:
-        """The :class:`SurfaceCommand` for a step starting at ROS time ``at_ns`` (stale rules applied)."""
+        """The :class:`SurfaceCommand` for a step starting at ROS time ``at_ns`` (stale rules applied).
+
+        Kept between steps (it is asked for at every step, 1 kHz): the command depends only on the
+        applied inputs, the axial mode, the depth-counter offset and, for the winch velocity, on
+        whether it is stale at ``at_ns``.  So it holds for the span of ``at_ns`` on the same side of the
+        velocity's stale time, until one of those changes; whatever changes them (:meth:`_apply_pending`,
+        a re-initialisation, new settings) sets ``self._command = None``.
+        """
+        cached = self._command
+        if cached is not None and self._command_span[0] <= at_ns <= self._command_span[1]:
+            return cached
+        span = (-(2**63), 2**63 - 1)
         velocity: float | None = None
         position: float | None = None
         if self._axial_mode is InputKind.WINCH_POSITION:
@@ -787,9 +857,16 @@ class TwinCore:
         else:
             v = self._inputs[InputKind.WINCH_VELOCITY].value
             if v is not None:
-                velocity = 0.0 if self._is_stale(InputKind.WINCH_VELOCITY, at_ns) else v
+                stale = self._is_stale(InputKind.WINCH_VELOCITY, at_ns)
+                velocity = 0.0 if stale else v
+                stamp = self._inputs[InputKind.WINCH_VELOCITY].stamp_ns
+                if stamp is not None:  # stale once at_ns − stamp > input_timeout
+                    edge = stamp + round(self.settings.input_timeout * NS)
+                    span = (edge + 1, span[1]) if stale else (span[0], edge)
         rotary = self._inputs[InputKind.TOP_DRIVE_SPEED].value
-        return SurfaceCommand(velocity=velocity, position=position, rotary_speed=rotary)
+        self._command = SurfaceCommand(velocity=velocity, position=position, rotary_speed=rotary)
+        self._command_span = span
+        return self._command
 
     def _update_input_levels(self, clock_ns: int) -> None:
         timeout = round(self.settings.input_timeout * NS)
@@ -846,20 +923,122 @@ class TwinCore:
         start_ns = self.model_stamp_ns
         self._apply_pending(start_ns)
         command = self.command(start_ns)
-        step = self._run.step(self._dt, command, time=(self._steps + 1) * self._dt)
+        try:
+            step = self._run.step(self._dt, command, time=(self._steps + 1) * self._dt)
+        except PulledOutError as err:  # raised before the step: the state is intact
+            step = self._pulled_out(err, command)
         self._note_events(step.events)
         if step.error is not None:
             self._diverged(step.error, step)
             return
+        if topology_changed(self.engine, self._topology):
+            self._refresh_nodes()
         # Views of the engine's flat state, not a State copy: this runs every step at 1 kHz.
         tension, torque = self.engine.element_tension, self.engine.element_torque
-        problem = self._implausible(tension, torque, self.engine.hookload)
-        if problem is not None:
-            self._reinitialise("MODEL IMPLAUSIBLE", problem, step)
-            return
-        self._check_loads(tension, torque, step.converged, step.iterations)
+        if self._screen(tension, torque):  # one compiled pass found nothing to report (twin/fastcheck.py)
+            if not step.converged:
+                self._check_loads(tension, torque, step.converged, step.iterations)
+        else:  # the full checks decide and word the alarms
+            problem = self._implausible(tension, torque, self.engine.hookload)
+            if problem is not None:
+                self._reinitialise("MODEL IMPLAUSIBLE", problem, step)
+                return
+            self._check_loads(tension, torque, step.converged, step.iterations)
+        if self.residuals.next_due_ns <= self.model_stamp_ns:
+            self._compare_measured()
         if step.due:
             self._emit_sample()
+
+    def _compare_measured(self) -> None:
+        """Measurements stamped at or before the current state against it (:mod:`athena_ros.twin.residuals`)."""
+        tracker = self.residuals
+        now = self.model_stamp_ns
+        if tracker.next_due_ns > now:
+            return
+        snapshot = self._run.snapshot
+        tracker.state(now, hookload=float(snapshot.hookload), torque=float(snapshot.surface_torque))
+        for change in tracker.pop_alarms():
+            self.set_condition(change.code, change.active, change.text, change.stamp_ns)
+
+    def _calibrate(self) -> None:
+        """Live calibration (twin/calibration.py): checkpoints and refits when due; apply a new estimate
+        when ``calibration_apply`` (logged and recorded as a ``CALIBRATION`` line on ``alarms``)."""
+        calibrator = self.calibrator
+        assert calibrator is not None
+        command = self.command(self.model_stamp_ns)
+        in_force: list[tuple[InputKind, float]] = []
+        if self._axial_mode is InputKind.WINCH_POSITION:
+            counter = self._inputs[InputKind.WINCH_POSITION].value
+            if counter is not None:
+                in_force.append((InputKind.WINCH_POSITION, counter))
+        elif command.velocity is not None:
+            in_force.append((InputKind.WINCH_VELOCITY, command.velocity))
+        if command.rotary_speed is not None:
+            in_force.append((InputKind.TOP_DRIVE_SPEED, command.rotary_speed))
+        calibrator.after_advance(self.model_stamp_ns, self.engine, in_force)
+        for estimate in calibrator.poll():
+            self._estimates.append(estimate)
+            friction = self.scenario.friction
+            if not (self.settings.calibration.apply and applicable(estimate)) or friction is None:
+                continue
+            before = friction.dynamic
+            friction = friction_with(friction, estimate.values[0])
+            self.engine.set_friction(friction)
+            self.scenario = dataclasses.replace(self.scenario, friction=friction)  # a re-initialisation keeps it
+            calibrator.scenario = self.scenario
+            self._append_alarm_event(AlarmEvent(self.model_stamp_ns, "CALIBRATION", True, estimate.line(before)))
+
+    def _trial_core(self, scenario: Scenario, engine: Engine) -> TwinCore:
+        """A twin core on ``engine`` with these settings, without calibration (a live refit's trial run)."""
+        settings = dataclasses.replace(self.settings, calibration=CalibrationSettings(), max_pending=None)
+        return TwinCore(scenario, settings, engine_factory=lambda _scenario: engine)
+
+    def pop_estimates(self) -> list[Estimate]:
+        """Live calibration estimates (``friction/estimate``) since the last call."""
+        out = list(self._estimates)
+        self._estimates.clear()
+        return out
+
+    def pop_residuals(self) -> list[Residual]:
+        """Residuals (measured − predicted) computed since the last call."""
+        return self.residuals.pop()
+
+    def _screen_setup(self) -> None:
+        """The section ranges with a make-up torque and the cablehead as arrays for :func:`fastcheck.screen`
+        (the same ranges :meth:`_check_loads` walks), and its first call (numba's cache load) now, not at a step."""
+        rows = [(first, last, float(section.makeup_torque))
+                for section, (first, last) in zip(self.scenario.string, self._sections, strict=True)
+                if section.makeup_torque is not None and last > first]
+        self._makeup_first = np.array([r[0] for r in rows], dtype=np.int64)
+        self._makeup_last = np.array([r[1] for r in rows], dtype=np.int64)
+        self._makeup_limit = np.array([r[2] for r in rows], dtype=np.float64)
+        self._screen_end = max((r[1] for r in rows), default=0)
+        self._screen_cablehead = self._cablehead if self._cablehead is not None else -1
+        self._screen(self.engine.element_tension, self.engine.element_torque, set_ratio=False)
+
+    def _screen(self, tension: np.ndarray, torque: np.ndarray, *, set_ratio: bool = True) -> bool:
+        """True when :func:`fastcheck.screen` finds nothing to report on this step (``load_ratio`` is set);
+        False: run the full checks (:meth:`_implausible`, :meth:`_check_loads`), which decide."""
+        n = tension.shape[0]
+        if n != self._inverse_breaking.shape[0] or torque.shape[0] != n or self._screen_end > n \
+                or self._screen_cablehead > n:
+            return False  # not the mesh the screen was set up for: the full checks
+        swl = self.settings.safe_working_load
+        bits, ratio = fastcheck.screen(tension, torque, self.engine.hookload, self._inverse_breaking,
+                                       self.settings.breaking_load_factor, self._makeup_first, self._makeup_last,
+                                       self._makeup_limit, self._screen_cablehead, math.nan if swl is None else swl)
+        if bits:
+            return False
+        if set_ratio:
+            self.load_ratio = ratio
+        return True
+
+    def _pulled_out(self, err: PulledOutError, command: SurfaceCommand) -> StepResult:
+        """The command would pull the string out past its top section: ``PULLED OUT`` alarm and the step
+        taken with the surface held where it is (twin/depth.py; offline this ends the run, exit 1)."""
+        self._raise_alarm(PULLED_OUT, f"{err}; the surface is held where it is until the motion reverses")
+        return self._run.step(self._dt, SurfaceCommand(rotary_speed=command.rotary_speed),
+                              time=(self._steps + 1) * self._dt)
 
     def _note_events(self, events: list[Event]) -> None:
         """Keep a step's engine events in the bounded :attr:`recent_events` (the run drained them)."""
@@ -898,9 +1077,11 @@ class TwinCore:
             reraise=True,
         )
         self._note_events(self._run.replace_engine(self._factory(self.scenario)))
+        self._refresh_nodes()
         if self._axial_mode is InputKind.WINCH_POSITION:
             counter = self._inputs[InputKind.WINCH_POSITION].value or 0.0
             self._position_offset = -counter
+        self._command = None
         if step.due:
             self._emit_sample()
 
@@ -910,7 +1091,11 @@ class TwinCore:
         if limit is not None and len(self._samples) >= limit:
             self._samples.popleft()
             self.dropped_samples += 1
-        self._samples.append(self._run.sample(stamp_ns=self.model_stamp_ns, model_time=self.model_time))
+        sample = self._run.sample(stamp_ns=self.model_stamp_ns, model_time=self.model_time)
+        self._samples.append(sample)
+        moved = payout(sample.length_in_hole, sample.node_md)
+        for code, text in self._depth_alarms.active(sample.tool_md, moved, self.settings.depth_alarms):
+            self._raise_alarm(code, text, sample.stamp_ns)
 
     def pop_samples(self) -> list[Sample]:
         """Output samples produced since the last call (model time order)."""
@@ -1096,6 +1281,9 @@ class TwinCore:
         entries.append(DiagnosticEntry(solver_level, "athena_twin: solver", "converging" if solver_level == OK
                                        else "convergence problems", svalues))
         entries.append(self._model_diagnostic())
+        entries.append(self.residuals.diagnostic())
+        if self.calibrator is not None:
+            entries.append(self.calibrator.diagnostic())
         active = self.active_alarms
         entries.append(
             DiagnosticEntry(

@@ -28,7 +28,12 @@ from pathlib import Path
 
 from athena_ros.errors import InputError
 from athena_ros.model.config import Scenario
+from athena_ros.twin.calibration import CalibrationSettings
 from athena_ros.twin.core import InputLimits, TwinSettings
+from athena_ros.twin.depth import DepthAlarmSettings
+from athena_ros.twin.forecast import DEFAULT_HORIZON as DEFAULT_FORECAST_HORIZON
+from athena_ros.twin.forecast import DEFAULT_RATE as DEFAULT_FORECAST_RATE
+from athena_ros.twin.residuals import ResidualSettings
 
 ParamValue = str | float | bool | int
 
@@ -64,6 +69,9 @@ class ParamSpec:
 
 
 _LIMITS = InputLimits()
+_RESIDUALS = ResidualSettings()
+_CALIBRATION = CalibrationSettings()
+_DEPTH = DepthAlarmSettings()
 #: The twin's defaults, one place: the fields of :class:`~athena_ros.twin.core.TwinSettings` (and
 #: :class:`~athena_ros.twin.core.InputLimits` above); the parameters below read them.
 _SETTINGS: Mapping[str, object] = {f.name: f.default for f in fields(TwinSettings) if f.default is not MISSING}
@@ -90,6 +98,10 @@ PARAMS: tuple[ParamSpec, ...] = (
               description="output samples per second of model time"),
     ParamSpec(name="tick_rate", kind=float, default=250.0, unit="Hz", low=1.0, high=2000.0,
               description="how often the node advances the model to the clock"),
+    ParamSpec(name="tick_priority", kind=int, default=0, low=0, high=99,
+              description="real-time (SCHED_FIFO) priority of the tick thread, 1-99, so that a loaded machine "
+                          "does not make ticks late (needs CAP_SYS_NICE or an rtprio limit; refused: a warning, "
+                          "normal scheduling); 0 = normal scheduling"),
     ParamSpec(name="downhole_probe", kind=str, default="",
               description="probe of downhole/tension; empty = top of the first tool/jar/fish section"),
     ParamSpec(name="input_timeout", kind=float, default=_default("input_timeout"), unit="s", low=0.01, high=3600.0, read_only=False,
@@ -119,6 +131,38 @@ PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec(name="input_delay", kind=float, default=0.05, unit="s", low=0.0, high=1.0,
               description="the model runs this far behind the clock, so that a stamped input (surface/joint_states) "
                           "arriving up to this late still takes effect at its stamp"),
+    ParamSpec(name="residual_threshold_hookload", kind=float, default=_RESIDUALS.threshold_hookload, unit="N",
+              low=1.0, high=1.0e7, read_only=False,
+              description="|measured - predicted| hook load beyond which, held for residual_hold, the DEVIATION "
+                          "alarm is raised (default 5 sigma of a rig load cell's noise, twin/residuals.py)"),
+    ParamSpec(name="residual_threshold_torque", kind=float, default=_RESIDUALS.threshold_torque, unit="N*m",
+              low=0.1, high=1.0e6, read_only=False,
+              description="|measured - predicted| surface torque beyond which, held for residual_hold, the "
+                          "DEVIATION alarm is raised (default 5 sigma of a top drive's torque noise)"),
+    ParamSpec(name="residual_hold", kind=float, default=_RESIDUALS.hold, unit="s", low=0.0, high=3600.0,
+              read_only=False,
+              description="how long a residual must stay beyond (then within) its threshold to raise (clear) "
+                          "the DEVIATION alarm"),
+    ParamSpec(name="td_alarm_distance", kind=float, default=_DEPTH.td_distance, unit="m", low=0.0, high=10000.0,
+              read_only=False,
+              description="APPROACHING TD alarm while running in with the tool (downhole/md) within this "
+                          "distance of TD (the well's depth); 0 = off (twin/depth.py)"),
+    ParamSpec(name="surface_alarm_distance", kind=float, default=_DEPTH.surface_distance, unit="m", low=0.0,
+              high=10000.0, read_only=False,
+              description="TOOL NEAR SURFACE alarm while pulling out with the tool's MD within this distance "
+                          "of the surface; 0 = off"),
+    ParamSpec(name="forecast_rate", kind=float, default=DEFAULT_FORECAST_RATE, unit="Hz", low=0.0, high=10.0,
+              description="forecasts per second of model time, each a fork of the model projected forecast_horizon "
+                          "ahead under the current inputs held, in a background thread (forecast/*); 0 = off"),
+    ParamSpec(name="forecast_horizon", kind=float, default=DEFAULT_FORECAST_HORIZON, unit="s", low=1.0, high=600.0,
+              description="how far ahead each forecast looks (model time)"),
+    ParamSpec(name="calibration_window", kind=float, default=_CALIBRATION.window, unit="s", low=0.0, high=3600.0,
+              description="live calibration: refit the friction factor over this much of the latest model time "
+                          "(friction/estimate); 0 = off (twin/calibration.py)"),
+    ParamSpec(name="calibration_period", kind=float, default=_CALIBRATION.period, unit="s", low=0.1, high=3600.0,
+              description="live calibration: model time between refits (and between the window's start states)"),
+    ParamSpec(name="calibration_apply", kind=bool, default=_CALIBRATION.apply, read_only=False,
+              description="apply each live friction estimate to the model (logged, and a CALIBRATION line on alarms)"),
     ParamSpec(name="foxglove_port", kind=int, default=0, low=0, high=65535,
               description="TCP port of the embedded Foxglove WebSocket server (live view); 0 = off"),
     ParamSpec(name="foxglove_host", kind=str, default="127.0.0.1",
@@ -202,6 +246,13 @@ def settings_from(values: Mapping[str, ParamValue], scenario: Scenario) -> TwinS
         safe_working_load=swl if swl > 0 else None,
         breaking_load_factor=number("breaking_load_factor"),
         limits=limits,
+        residuals=ResidualSettings(threshold_hookload=number("residual_threshold_hookload"),
+                                   threshold_torque=number("residual_threshold_torque"),
+                                   hold=number("residual_hold")),
+        calibration=CalibrationSettings(window=number("calibration_window"), period=number("calibration_period"),
+                                        apply=bool(values.get("calibration_apply", _CALIBRATION.apply))),
+        depth_alarms=DepthAlarmSettings(td_distance=number("td_alarm_distance"),
+                                        surface_distance=number("surface_alarm_distance")),
     )
 
 
