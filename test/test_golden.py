@@ -130,14 +130,21 @@ def _scale(values: np.ndarray) -> float:  # type: ignore[type-arg]
 
 
 def _perturbed_exact(case: str) -> list[dict[str, np.ndarray]]:  # type: ignore[type-arg]
-    """The exact path on the case changed at rounding level: fluid density and dt, each by 1e-12."""
+    """Both paths on the case changed at rounding level: fluid density and dt, each by 1e-12.
+
+    The comparison is between the two arithmetics, so the sensitivity is measured on both: one path
+    can sit on a stable member of the family where the other does not (wireline_yoyo_slant_stick_slip
+    with payout: the exact path's lowest stuck tension is 1,475 N under both changes, the fast path's
+    1,682 / 1,422 / 1,475 N under none / the density / dt·(1 − 1e-12): measured).
+    """
     scenario = CASES[case]()
     density = scenario.well.fluid_density * (1.0 + 1e-12) + 1e-12
     twins = (
         replace(scenario, well=replace(scenario.well, fluid_density=density)),
         replace(scenario, solver=replace(scenario.solver, dt=scenario.solver.dt * (1.0 + 1e-12))),
     )
-    return [golden.record(simulate(twin, engine=Engine(twin, fast_arithmetic=False))) for twin in twins]
+    return [golden.record(simulate(twin, engine=Engine(twin, fast_arithmetic=fast)))
+            for twin in twins for fast in (False, True)]
 
 
 @pytest.mark.parametrize("case", list(CASES))
@@ -156,8 +163,8 @@ def test_fast_and_exact_agree(case: str) -> None:
     (measured).  So each channel's mean, minimum and maximum must agree
     within :data:`STATISTICS_TOLERANCE` of its scale (:func:`_scale`; why 3%, not 1%: there), or
     within :data:`SPREAD_FACTOR` times the largest such move of the case's
-    statistics by those two rounding-level changes (its measured sensitivity:
-    two samples of a spread, hence the factor); events of the same kinds must
+    statistics by those two rounding-level changes on either path (its measured sensitivity:
+    four samples of a spread, hence the factor); events of the same kinds must
     occur.  The iteration counts differ by design (the fast
     path skips an iteration that is bound to move less than the tolerance,
     kernel.iterate_fast) and are not compared.
