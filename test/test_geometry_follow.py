@@ -151,7 +151,8 @@ def test_a_string_run_into_a_slant_well_weighs_its_vertical_height(element: floa
         x = min(t / ramp, 1.0)
         engine.step(dt, SurfaceCommand(position=slide * 0.5 * (1.0 - math.cos(math.pi * x))))
     md = current_node_md(engine)
-    assert engine.length_in_hole == pytest.approx(4000.0 * FT + slide, rel=1e-12)  # paid in at surface
+    assert engine.surface_travel == pytest.approx(slide, rel=1e-12)  # what passed the sheave
+    assert engine.length_in_hole == pytest.approx(4000.0 * FT + engine.payout, rel=1e-12)  # its rest length
     assert md[0] == pytest.approx(0.0, abs=element) and md[-1] == pytest.approx(5500.0 * FT, rel=2e-3)
     expected = w * float(tvd(md[-1]))  # the whole string hangs from the surface, MD 0 (TVD 0)
     before = w * float(tvd(4000.0 * FT))

@@ -109,6 +109,7 @@ ROSDISTRO_PYTHON_KEYS = frozenset({
 def _imports(folder: Path) -> dict[str, list[str]]:
     """Top-level third-party modules imported by the .py files under ``folder``, with where."""
     found: dict[str, list[str]] = {}
+    own = {"athena_ros"} | {p.stem for p in (REPO / "test").glob("*.py")}  # the package and the tests' own modules
     for path in sorted(folder.rglob("*.py")):
         tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
         for node in ast.walk(tree):
@@ -119,7 +120,7 @@ def _imports(folder: Path) -> dict[str, list[str]]:
                 names = [node.module]
             for name in names:
                 top = name.split(".")[0]
-                if top in sys.stdlib_module_names or top in {"athena_ros", "conftest", "test_reference_cases"}:
+                if top in sys.stdlib_module_names or top in own:
                     continue
                 found.setdefault(top, []).append(f"{path.relative_to(REPO)}:{node.lineno}")
     return found

@@ -154,10 +154,10 @@ def test_stale_winch_velocity_holds_the_surface_then_escalates() -> None:
     core.receive(InputKind.WINCH_VELOCITY, -1.0, T0)
     core.advance_to(T0 + 900 * MS)
     assert core.command(T0 + 900 * MS).velocity == -1.0
-    assert core.engine.payout == pytest.approx(-0.9, abs=1e-9)  # what the surface has moved (pulled out)
+    assert core.engine.surface_travel == pytest.approx(-0.9, abs=1e-9)  # what the surface has moved (pulled out)
     core.advance_to(T0 + 3 * NS)
     assert core.command(T0 + 3 * NS).velocity == 0.0
-    assert core.engine.payout == pytest.approx(-1.001, abs=1e-9)
+    assert core.engine.surface_travel == pytest.approx(-1.001, abs=1e-9)
     assert core.input_status(InputKind.WINCH_VELOCITY, T0 + 3 * NS)[0] == WARN
     warn = [a for a in core.pop_alarms() if a.code == "STALE INPUT surface/winch/velocity"]
     assert len(warn) == 1 and warn[0].text.startswith("WARN") and "surface held" in warn[0].text
@@ -183,17 +183,17 @@ def test_stale_top_drive_speed_is_held_at_its_last_value() -> None:
 
 def test_depth_counter_switch_does_not_jump_the_surface() -> None:
     """Velocity for 0.5 s, then a depth counter reading 1000 m: the surface continues from where it was
-    (the string paid out, ``Engine.payout``: the surface node itself carries the hold's stretch)."""
+    (the surface's travel, ``Engine.surface_travel``: the surface node itself carries the hold's stretch)."""
     core = core_for(SCENARIOS / "cable_pickup.yaml")
     feed(core, InputKind.WINCH_VELOCITY, -1.0, 0.5)
-    before = core.engine.payout
+    before = core.engine.surface_travel
     assert before == pytest.approx(-0.5, abs=1e-9)
     core.receive(InputKind.WINCH_POSITION, 1000.0, T0 + 500 * MS)
     core.advance_to(T0 + 600 * MS)
-    assert core.engine.payout == pytest.approx(before, abs=1e-9)
+    assert core.engine.surface_travel == pytest.approx(before, abs=1e-9)
     core.receive(InputKind.WINCH_POSITION, 999.9, T0 + 600 * MS)
     core.advance_to(T0 + 700 * MS)
-    assert core.engine.payout == pytest.approx(before - 0.1, abs=1e-9)
+    assert core.engine.surface_travel == pytest.approx(before - 0.1, abs=1e-9)
 
 
 # --------------------------------------------------------------------------- alarms

@@ -186,7 +186,8 @@ def engine_mode_error(scheme: SchemeName, steps_per_period: int) -> float:
     exact for the FE equations: u(t) = u_rest + A·φ·cos ωt.  The engine's
     history is set on it and stepped with the surface held.
     """
-    scenario = make_scenario((cable(5000.0 * FOOT),), element_length=500.0 * FOOT, scheme=scheme)
+    # a hole deeper than the string: the free vibration must not touch bottom (TD is a contact)
+    scenario = make_scenario((cable(5000.0 * FOOT),), depth=6000.0 * FOOT, element_length=500.0 * FOOT, scheme=scheme)
     probe = Engine(scenario)
     lower, diag, upper = stiffness_bands(probe.mesh.axial_stiffness)
     stiffness = np.diag(diag) + np.diag(upper[:-1], 1) + np.diag(lower[1:], -1)

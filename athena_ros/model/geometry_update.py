@@ -39,7 +39,8 @@ buckling state reads its loads), ``Engine.geometry`` stays the t = 0 geometry.
 
 **The refresh rule.**  The geometry is recomputed when some node has moved by
 more than ``REFRESH_FRACTION`` (2%) of the smallest geometry scale since the last
-refresh (:func:`geometry_scale`: the scenario's element length, the median
+refresh (never in a straight hole without ``friction.intervals``: there nothing depends
+on the depth, only a split or merge refreshes) (:func:`geometry_scale`: the scenario's element length, the median
 survey-station spacing, the tortuosity period; a tortuous hole is resampled at an
 eighth of its period, so that is covered too).  Between refreshes a node's geometry
 is that of a point at most that distance away.  Why that scale: the quantities that
@@ -334,13 +335,17 @@ class GeometryFollower:
 
     def __init__(self, engine: Engine, *, fraction: float | None = None) -> None:
         self.fraction = REFRESH_FRACTION if fraction is None else fraction
-        self.limit = self.fraction * geometry_scale(engine)
+        self._scale = geometry_scale(engine)
         self.refreshes = 0
         self.seconds = 0.0
         path = engine.path
         self._st_md = np.ascontiguousarray(path.survey.md, dtype=np.float64)
         self._st_t = np.ascontiguousarray(path.station_tangent, dtype=np.float64)
         self._st_b = np.ascontiguousarray(path.station_dogleg, dtype=np.float64)
+        #: A straight hole (no dogleg anywhere: vertical or slant, no tortuosity): nothing a node reads depends
+        #: on its depth (W·cos I, the pieces' weight vectors and zero turns, the buckling loads, a tool's bending
+        #: force are the same everywhere), so only a change of the node count refreshes.
+        self.straight = not bool(np.any(self._st_b))
         self.set_friction(engine.scenario.friction)
         self._bind(engine)
 
@@ -350,6 +355,8 @@ class GeometryFollower:
         engine's rows are left as they are (the same factor everywhere: depth does not matter)."""
         rows = friction_pieces(friction) if friction is not None and friction.intervals else []
         self._friction = np.array(rows, dtype=np.float64).reshape(-1, 4)
+        #: How far a node may move before its geometry is recomputed, m (the refresh rule; module docstring).
+        self.limit = math.inf if self.straight and not rows else self.fraction * self._scale
 
     def _bind(self, engine: Engine) -> None:
         """The per-node constants of the engine's mesh now (again after a change of the node count)."""
