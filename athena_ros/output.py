@@ -37,7 +37,7 @@ from athena_ros.simulate import SimulationResult
 from athena_ros.units import DISPLAY_UNITS, OUTPUT_UNITS, Quantity, UnitSystem
 
 #: Unit quantity of each probe channel (None: dimensionless or already in its output unit).
-_PROBE_COLUMNS: tuple[tuple[str, Quantity | None, str | None], ...] = (
+PROBE_COLUMNS: tuple[tuple[str, Quantity | None, str | None], ...] = (
     ("tension", Quantity.FORCE, None),
     ("torque", Quantity.TORQUE, None),
     ("displacement", Quantity.LENGTH, None),
@@ -76,7 +76,7 @@ def timeseries_columns(result: SimulationResult, system: UnitSystem) -> list[tup
     """(column name, values in ``system`` units) for every column of ``timeseries.csv``."""
     columns: list[tuple[str, np.ndarray]] = [("time_s", result.time)]
     for probe in result.probe_names:
-        for quantity_name, quantity, suffix in _PROBE_COLUMNS:
+        for quantity_name, quantity, suffix in PROBE_COLUMNS:
             channel = f"{probe}.{quantity_name}"
             values = result[channel]
             if quantity is not None:

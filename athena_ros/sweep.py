@@ -103,6 +103,7 @@ from athena_ros.cliutil import OneLineParser, print_error
 from athena_ros.errors import AthenaError, ConvergenceError, InputError, UnitError
 from athena_ros.model.config import Scenario
 from athena_ros.outdir import output_folder, writing
+from athena_ros.output import PROBE_COLUMNS
 from athena_ros.plottext import literal_text, plot_text
 from athena_ros.units import (
     DISPLAY_UNITS,
@@ -125,15 +126,10 @@ FloatArray = NDArray[np.float64]
 
 #: The most members one sweep may have (a larger one is almost surely a typo in N).
 MAX_MEMBERS = 100_000
-#: The quantities of every probe that envelopes.csv carries (with their output quantity).
-ENVELOPE_QUANTITIES: tuple[tuple[str, Quantity | None, str | None], ...] = (
-    ("tension", Quantity.FORCE, None),
-    ("torque", Quantity.TORQUE, None),
-    ("displacement", Quantity.LENGTH, None),
-    ("velocity", Quantity.VELOCITY, None),
-    ("rpm", None, "rpm"),
-    ("normal_force", Quantity.FORCE, None),
-)
+#: The quantities of every probe that envelopes.csv carries (with their output quantity): the CSV's
+#: probe columns but the 0/1 ``stuck`` flag and the probe's depth.
+ENVELOPE_QUANTITIES: tuple[tuple[str, Quantity | None, str | None], ...] = tuple(
+    column for column in PROBE_COLUMNS if column[0] not in ("stuck", "md"))
 #: Global channels of envelopes.csv.
 ENVELOPE_GLOBALS: tuple[tuple[str, Quantity], ...] = (("hookload", Quantity.FORCE), ("surface_torque", Quantity.TORQUE))
 PERCENTILES = (10.0, 50.0, 90.0)
