@@ -163,7 +163,9 @@ def test_killed_node_leaves_the_recording_readable_up_to_the_last_flush(tmp_path
         params = {"scenario": SCENARIO, "record": True, "record_dir": tmp_path}
         with TwinProcess(domain, params, log=tmp_path / "twin.log") as twin, RosPeer(domain) as peer:
             diagnostics = peer.subscribe(topics.DIAGNOSTICS)
-            peer.wait_until(lambda: len(diagnostics) >= 3, STARTUP, "three diagnostics")
+            # five at ~1 Hz: the first is ~4 s older than the kill, beyond what a kill may lose (below), so it
+            # must be on disk (with three it was ~2 s old: exactly the loss window, a race)
+            peer.wait_until(lambda: len(diagnostics) >= 5, STARTUP, "five diagnostics")
             header = diagnostics[-1][1].header.stamp
             seen = header.sec + header.nanosec / bags.NS  # the node's clock when it wrote its last diagnostics seen
             killed_at = time.time()
@@ -175,7 +177,8 @@ def test_killed_node_leaves_the_recording_readable_up_to_the_last_flush(tmp_path
         assert sum(1 for _ in reader.messages()) == len(scan.messages)
     last = max(m.timestamp_ns for m in scan.messages) / bags.NS
     # lost: what waited for its commit, at most flush_interval (1 s) + reorder_window (1 s) of the node's own
-    # clock before its last write (bag.py, BagWriter), measured from what the node wrote, not from the test's
+    # clock before its last write (bag.py, BagWriter), plus the recorder thread's RECORD_PERIOD (0.05 s,
+    # twin/realtime.py), measured from what the node wrote, not from the test's
     # wall clock (a loaded machine may starve the node for seconds before the kill, losing nothing)
     assert seen - 2.5 < last <= killed_at
     assert sum(m.topic == "/diagnostics" for m in scan.messages) >= 1
