@@ -86,7 +86,9 @@ import csv
 import itertools
 import math
 import re
+import signal
 import sys
+import threading
 import time as wallclock
 import warnings
 from collections.abc import Iterable, Sequence
@@ -491,15 +493,60 @@ class _Bar:
             self.bar.close()
 
 
-def run(sweep: Sweep, client: Client, *, progress: bool = False, on_submitted: Any = None) -> Sweep:
+class Interrupt:
+    """Ctrl-C as a flag, not an exception raised wherever the interpreter happens to be.
+
+    Python raises KeyboardInterrupt in whatever code the main thread runs when
+    SIGINT arrives; inside Dask that may be a garbage-collector callback or an
+    event-loop hook, where it is printed as "Exception ignored" and lost (the
+    sweep then finished and wrote its outputs).  While this context is open,
+    SIGINT only sets :attr:`requested`; :func:`run` polls it between results and
+    :meth:`check` raises KeyboardInterrupt at the points the caller chooses
+    (before the outputs are put in place), so Ctrl-C always cancels the futures,
+    writes nothing and exits 130.  Outside the main thread (a sweep called from
+    a worker thread) signals cannot be caught and the context does nothing.
+    """
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._previous: Any = None
+
+    def __enter__(self) -> Interrupt:
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self._handle)
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+            self._previous = None
+
+    def _handle(self, signum: int, frame: object) -> None:
+        self.requested = True
+
+    def check(self) -> None:
+        """Raise KeyboardInterrupt here when Ctrl-C came."""
+        if self.requested:
+            raise KeyboardInterrupt
+
+
+#: Seconds between looks at the futures and at Ctrl-C while members run.
+POLL_S = 0.05
+
+
+def run(sweep: Sweep, client: Client, *, progress: bool = False, on_submitted: Any = None,
+        interrupt: Interrupt | None = None) -> Sweep:
     """Run every prepared member of ``sweep`` as a Dask task on ``client``; fills in the members.
 
-    Ctrl-C (KeyboardInterrupt) cancels the pending tasks and is raised on.
+    Ctrl-C (KeyboardInterrupt, or ``interrupt.requested``) cancels the pending tasks and raises
+    KeyboardInterrupt.
     """
     from distributed import as_completed
 
     from athena_ros.cluster import address_of, worker_count
 
+    interrupt = interrupt or Interrupt()
+    interrupt.check()
     todo = [m for m in sweep.members if m.scenario is not None]
     sweep.address = address_of(client)
     sweep.workers = worker_count(client)
@@ -507,23 +554,31 @@ def run(sweep: Sweep, client: Client, *, progress: bool = False, on_submitted: A
     futures = {client.submit(run_member, m.scenario, pure=False, key=f"athena-sweep-member-{m.index}-{id(sweep)}"): m
                for m in todo}
     sweep.submitted = len(futures)
-    if on_submitted is not None:
-        on_submitted(sweep)
     bar = _Bar(len(futures), sweep.name, progress)
     failed = 0
     try:
-        for future in as_completed(futures, loop=client.loop):
-            member = futures[future]
-            try:
-                outcome: MemberRun = future.result()
-            except Exception as error:  # the task itself was lost (worker died, KilledWorker, cancelled)
-                outcome = MemberRun("error", _one_line(f"{type(error).__name__}: {error}"))
-            future.release()
-            member.status, member.error, member.result, member.wall_s, member.worker = (
-                outcome.status, outcome.error, outcome.result, outcome.wall_s, outcome.worker)
-            member.scenario = None  # the worker's copy ran; keep the client's memory to the results
-            failed += outcome.status != "ok"
-            bar.update(f"{failed} failed" if failed else "")
+        if on_submitted is not None:
+            on_submitted(sweep)
+        pending = as_completed(futures, loop=client.loop)
+        while not pending.is_empty():
+            interrupt.check()
+            ready = pending.next_batch(block=False)
+            if not ready:
+                wallclock.sleep(POLL_S)
+                continue
+            for future in ready:
+                member = futures[future]
+                try:
+                    outcome: MemberRun = future.result()
+                except Exception as error:  # the task itself was lost (worker died, KilledWorker, cancelled)
+                    outcome = MemberRun("error", _one_line(f"{type(error).__name__}: {error}"))
+                future.release()
+                member.status, member.error, member.result, member.wall_s, member.worker = (
+                    outcome.status, outcome.error, outcome.result, outcome.wall_s, outcome.worker)
+                member.scenario = None  # the worker's copy ran; keep the client's memory to the results
+                failed += outcome.status != "ok"
+                bar.update(f"{failed} failed" if failed else "")
+        interrupt.check()
     except BaseException:
         client.cancel(list(futures))
         raise
@@ -829,10 +884,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         out = Path(args.out)
         from athena_ros.cluster import dask_client
 
-        with output_folder(out, command=prog) as staging:  # checked now; in place only when complete
+        with Interrupt() as interrupt, output_folder(out, command=prog) as staging:  # in place only when complete
             with dask_client(workers=args.workers, scheduler=args.scheduler) as client:
-                run(sweep, client, progress=not args.quiet, on_submitted=_announce)
+                run(sweep, client, progress=not args.quiet, on_submitted=_announce, interrupt=interrupt)
+            interrupt.check()
             written = write_outputs(sweep, staging, system, plots=not args.no_plots)
+            interrupt.check()  # Ctrl-C while writing: the staged outputs are thrown away
     except AthenaError as error:
         print_error(prog, error)
         return error.exit_code
@@ -856,5 +913,5 @@ def main(argv: Sequence[str] | None = None) -> int:
     return 0
 
 
-__all__ = ["Member", "MemberRun", "Range", "Sweep", "Template", "design", "envelopes", "main", "parse_vary",
+__all__ = ["Interrupt", "Member", "MemberRun", "Range", "Sweep", "Template", "design", "envelopes", "main", "parse_vary",
            "prepare", "run", "run_member", "sensitivity"]
