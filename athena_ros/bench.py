@@ -14,8 +14,13 @@ Cases:
   torsional solves, combined sliding velocity).
 * ``trip_out``: ``rotating`` timed over two element lengths of travel, so that the
   string's top element merges (pull-in at the surface, payout.py) in the timed steps;
-* ``trip_in``: the same string tripping *in* at 60 ft/min while rotating (pipe paid in,
-  the top element splits every element length), timed over two element lengths.
+* ``trip_in``: the same string tripping *in* at 60 ft/min while rotating, 1,000 ft off bottom
+  (pipe paid in, the top element splits every element length), timed over two element lengths.
+
+Steps are taken by ``Engine.advance`` (compiled runs of steps, the way forecasts, calibration
+and sweeps step: the per-step cost of the engine itself, ``µs/step``), and, alternated with
+it in each repeat, by one ``Engine.step`` call per step (``µs/call``: what the live node pays,
+one step per 1 ms tick, the numba dispatch and the payout bookkeeping in Python included).
 
 The per-step cost should grow linearly with the element count (O(n) per
 iteration); the table's last column shows the cost per element.  Each row is
@@ -47,7 +52,7 @@ from pathlib import Path
 
 import numpy as np
 
-from athena_ros.model import si
+from athena_ros.model import kernel, si
 from athena_ros.model.config import (
     FrictionSpec,
     InitialState,
@@ -63,6 +68,8 @@ from athena_ros.model.config import (
 from athena_ros.model.engine import Engine, SurfaceCommand
 
 _DEPTH = 10_000 * si.FOOT
+#: How far above TD the ``trip_in`` case starts.
+_OFF_BOTTOM = 1000 * si.FOOT
 
 
 def _pickup(elements: int) -> tuple[Scenario, SurfaceCommand]:
@@ -83,11 +90,12 @@ def _pickup(elements: int) -> tuple[Scenario, SurfaceCommand]:
     return scenario, SurfaceCommand(velocity=-300 * si.FOOT / si.MINUTE)
 
 
-def _friction(elements: int, *, rpm: float = 0.0, speed: float = -60 * si.FOOT / si.MINUTE) -> tuple[Scenario, SurfaceCommand]:
+def _friction(elements: int, *, rpm: float = 0.0, speed: float = -60 * si.FOOT / si.MINUTE,
+              hole_depth: float = _DEPTH) -> tuple[Scenario, SurfaceCommand]:
     scenario = Scenario(
         name="bench friction",
         well=WellSpec(
-            shape=WellShape.SLANT, depth=_DEPTH, hole_diameter=8.5 * si.INCH, kickoff=1000 * si.FOOT,
+            shape=WellShape.SLANT, depth=hole_depth, hole_diameter=8.5 * si.INCH, kickoff=1000 * si.FOOT,
             inclination=math.radians(45.0), fluid_density=1400.0,
         ),
         string=(Section(kind=SectionKind.PIPE, length=_DEPTH, od=5 * si.INCH, id=4.276 * si.INCH),),
@@ -111,8 +119,9 @@ CASES = {
     "rotating": lambda n: _friction(n, rpm=100.0),
     # ``rotating`` timed over two element lengths of tripping: the merges at the surface count (payout.py)
     "trip_out": lambda n: _friction(n, rpm=100.0),
-    # tripping in while rotating: pipe paid in at the surface, elements split at the top
-    "trip_in": lambda n: _friction(n, rpm=100.0, speed=60 * si.FOOT / si.MINUTE),
+    # tripping in while rotating: pipe paid in at the surface, elements split at the top; the bit 1,000 ft
+    # off bottom (in a hole as long as the string it would set down on TD at once and push pipe into it)
+    "trip_in": lambda n: _friction(n, rpm=100.0, speed=60 * si.FOOT / si.MINUTE, hole_depth=_DEPTH + _OFF_BOTTOM),
 }
 
 
@@ -122,28 +131,48 @@ _CABLE_EA = 1.0 / (0.770 / (1000 * si.POUND_FORCE * 1000))
 _PICKUP_SPEED = 300 * si.FOOT / si.MINUTE
 
 
+def command_arrays(command: SurfaceCommand, steps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``command`` held for ``steps`` steps, as ``Engine.advance``'s (position, velocity, rotary) arrays."""
+    def given(value: float | None) -> np.ndarray:
+        return np.full(steps, math.nan if value is None else float(value))
+    return given(command.position), given(command.velocity), np.full(steps, command.rotary_speed or 0.0)
+
+
 def measure(case: str, elements: int, steps: int, *, repeats: int = 3, fast: bool = False) -> dict[str, float]:
-    """Best of ``repeats`` timings of ``steps`` engine steps (after a warm-up), one core."""
+    """Best of ``repeats`` timings of ``steps`` engine steps (after a warm-up), one core.
+
+    Two ways of stepping, alternated within each repeat: ``Engine.advance`` (compiled runs of
+    steps: what forecasts, calibration and ensembles pay per step; ``per_step_us``) and one
+    ``Engine.step`` call per step (what the live node pays at 1 kHz, one step a tick; ``call_us``).
+    """
     scenario, command = CASES[case](elements)
     engine = Engine(scenario, fast_arithmetic=fast)
+    single = Engine(scenario, fast_arithmetic=fast)
     dt = scenario.solver.dt
-    for _ in range(5):  # JIT warm-up and start transient
-        engine.step(dt, command)
-    best = math.inf
+    position, velocity, rotary = command_arrays(command, steps)
+    record = np.empty((steps, kernel.REC_COLUMNS))
+    for e in (engine, single):  # JIT warm-up and start transient
+        for _ in range(5):
+            e.step(dt, command)
+    best = best_call = math.inf
     iterations = 0.0
     for _ in range(repeats):
-        total = 0
         start = time.perf_counter()
-        for _ in range(steps):
-            engine.step(dt, command)
-            total += engine.iterations
+        done = 0
+        while done < steps:
+            done += engine.advance(dt, position[done:], velocity[done:], rotary[done:], record=record[done:])
         wall = time.perf_counter() - start
         if wall < best:
-            best, iterations = wall, total / steps
+            best, iterations = wall, float(np.mean(record[:, kernel.REC_ITER]))
+        start = time.perf_counter()
+        for _ in range(steps):
+            single.step(dt, command)
+        best_call = min(best_call, time.perf_counter() - start)
     per_step = best / steps
     return {
         "elements": float(engine.mesh.n_elements),
         "per_step_us": 1e6 * per_step,
+        "call_us": 1e6 * best_call / steps,
         "iterations": iterations,
         "rtf": dt / per_step,
         "per_element_ns": 1e9 * per_step / engine.mesh.n_elements,
@@ -291,10 +320,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     rows: list[dict[str, object]] = []
     if not args.json:
         print(f"{'case':<10}{'arith':>6}{'elements':>9}{'steps':>8}{'µs/step':>10}{'iter/step':>10}"
-              f"{'RTF@1ms':>10}{'ns/elem':>9}")
+              f"{'RTF@1ms':>10}{'ns/elem':>9}{'µs/call':>9}")
     for case in cases:
         for n in counts:
-            steps = args.steps or max(20, int(1000 * 100 / n))
+            steps = args.steps or max(200, 2_000_000 // n)  # ~20–50 ms of work per repeat
             if case.startswith("trip") and not args.steps:  # time two element lengths of payout: the splits count too
                 steps = max(steps, math.ceil(2 * _DEPTH / n / (60 * si.FOOT / si.MINUTE) / 1e-3))
             for fast in (False, True):
@@ -304,7 +333,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                     print(
                         f"{case:<10}{'fast' if fast else 'exact':>6}{int(row['elements']):>9}{steps:>8}"
                         f"{row['per_step_us']:>10.1f}{row['iterations']:>10.2f}{row['rtf']:>10.1f}"
-                        f"{row['per_element_ns']:>9.1f}",
+                        f"{row['per_element_ns']:>9.1f}{row['call_us']:>9.1f}",
                         flush=True,
                     )
     report["rows"] = rows

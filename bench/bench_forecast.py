@@ -9,7 +9,7 @@ engine (``Engine.fork``) and project it ``--horizon`` s ahead under the current 
 watched every step).  The well is the live twin's demo (config/bags/demo_wireline_jarring.yaml)
 meshed like ``bench_twin.py --elements``, picked up at 60 ft/min for 1 s before the fork, so the
 forecast sees the jar fire.  Reported (best and median of ``--repeats``): the fork, the forecast's
-wall time, the same steps as a bare ``Engine.step`` loop (the engine's share), and their
+wall time, the same steps as a bare ``Engine.advance`` (the engine's share), and their
 difference per step (the forecaster's own work).  The goal (issue 11): ≤ 0.3 s for 30 s at 1,000
 elements.  Not a test: it measures, on whatever machine runs it (a shared machine varies).
 """
@@ -27,6 +27,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from athena_ros.bench import command_arrays  # noqa: E402
 from athena_ros.model import si  # noqa: E402
 from athena_ros.model.engine import Engine, SurfaceCommand  # noqa: E402
 from athena_ros.scenario import load_scenario  # noqa: E402
@@ -66,10 +67,11 @@ def main(argv: list[str] | None = None) -> int:
         result = forecaster.run(fork, start_time=engine.time, command=command)
         walls.append(time.perf_counter() - begin)
         bare = engine.fork()
-        steps = fixed_steps(engine.time, args.dt, args.horizon)
+        position, velocity, rotary = command_arrays(command, len(fixed_steps(engine.time, args.dt, args.horizon)))
         begin = time.perf_counter()
-        for _t, dt in steps:
-            bare.step(dt, command)
+        done = 0
+        while done < position.size:  # the same steps, no watch and no series: the engine's share
+            done += bare.advance(args.dt, position[done:], velocity[done:], rotary[done:])
         bares.append(time.perf_counter() - begin)
     assert result is not None
     per_step = (statistics.median(walls) - statistics.median(bares)) / result.steps

@@ -131,6 +131,7 @@ from athena_ros.model.tridiag import solve_tridiagonal, stiffness_bands
 from athena_ros.model.well import WellPath, node_geometry
 
 FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.int64]
 BoolArray = NDArray[np.bool_]
 
 #: Hold springs are this many times the stiffest element spring (model.md §1 "a very large spring").
@@ -369,10 +370,18 @@ class Engine:
         self._scalars[kernel.P_U0_BOTTOM] = self.initial_u_bottom
         # Issue 10: the hole bottom (kernel.hole_bottom) and the geometry that follows the nodes (refresh_geometry).
         self._scalars[kernel.P_TD_U] = geometry_update.td_displacement(self)
+        #: The hole bottom's P_TD_U; with ``bottom.at_depth`` the landing depth's stands in for it until the tool
+        #: lands there and sticks (:meth:`_land`; both at set-up, as td_displacement: the bottom node's u never shifts).
+        self._td_u = float(self._scalars[kernel.P_TD_U])
+        at_depth = scenario.bottom.at_depth
+        if at_depth is not None:
+            self._scalars[kernel.P_TD_U] = self.initial_u_bottom + max(at_depth - float(mesh.node_md[-1]), 0.0)
         self._geometry_follower = geometry_update.GeometryFollower(self)
         # Issue 10: payout and pull-in at the surface, material coordinates (payout.py; must come last).
         self._spool = payout.Spool(self)
         self._last_dt = scenario.solver.dt
+        #: Steps done by the last :meth:`advance` (also when it raised).
+        self.advanced = 0
 
     # ------------------------------------------------------------------ set-up
 
@@ -595,8 +604,9 @@ class Engine:
         stuck = (normal > self.contact_floor) & friction_possible
         stuck[0] = False
         condition = scenario.bottom.condition
-        bottom_axial = float(u0[-1]) if condition in (BottomCondition.STUCK, BottomCondition.STUCK_UNTIL) else None
-        bottom_angle = float(theta0[-1]) if condition in (BottomCondition.STUCK, BottomCondition.STUCK_UNTIL) else None
+        held = condition in (BottomCondition.STUCK, BottomCondition.STUCK_UNTIL) and scenario.bottom.at_depth is None
+        bottom_axial = float(u0[-1]) if held else None
+        bottom_angle = float(theta0[-1]) if held else None
         stick = scenario.bottom.bit_stick
         if stick is not None and stick.at <= 0.0 and (stick.release_at is None or stick.release_at > 0.0):
             bottom_angle = float(theta0[-1])
@@ -855,7 +865,8 @@ class Engine:
         s[kernel.P_STICK_AT] = stick.at if stick is not None else math.nan
         release = stick.release_at if stick is not None else None
         s[kernel.P_STICK_RELEASE] = release if release is not None else math.nan
-        s[kernel.P_BOTTOM_STUCK] = bottom.condition in (BottomCondition.STUCK, BottomCondition.STUCK_UNTIL)
+        s[kernel.P_BOTTOM_STUCK] = (bottom.condition in (BottomCondition.STUCK, BottomCondition.STUCK_UNTIL)
+                                    and bottom.at_depth is None)  # at_depth: 0 until it lands (_land)
         s[kernel.P_TOL] = scenario.solver.tolerance
         s[kernel.P_MAXIT] = scenario.solver.max_iterations
         s[kernel.P_JAR_E] = self.jar.element if self.jar is not None else -1
@@ -1045,12 +1056,18 @@ class Engine:
             bad = kernel.step_fast(self._nodes, self._slots, self._extra, self._index, s, w, dt, surface_position, rotary)
         else:
             bad = kernel.step(self._nodes, self._pieces, self._index, s, w, dt, surface_position, rotary)
+        self._after_steps(dt, bad=bool(bad), topology=not bad and kernel.stub_after_step(s, self._spool.state))
+
+    def _after_steps(self, dt: float, *, bad: bool, topology: bool) -> None:
+        """What Python does after the kernel's step(s): the geometry refresh, a split or merge at the
+        surface (payout.py: the stub's weight is already on the hook load), the events, a divergence."""
+        s = self._scalars
         self._state_view = None
         self._last_dt = dt
         if not bad and (s[kernel.S_GEO_DUE] or self._nodes.shape[1] != self._geometry_follower.n_nodes):
             self.refresh_geometry()
-        if not bad:
-            self._spool.after_step(self)  # the stub's weight on the hook; splits and merges (payout.py)
+        if topology:
+            self._spool.split_or_merge(self)
         if s[kernel.S_NEV]:
             self._collect_events()
         if bad:
@@ -1060,6 +1077,66 @@ class Engine:
                 f"the solution diverged at t = {t:.6g} s, node {node} (md {self.mesh.node_md[node]:.1f} m): "
                 "try a smaller dt or element length"
             )
+
+    def advance(self, dt: float, position: FloatArray, velocity: FloatArray, rotary: FloatArray, *,
+                record: FloatArray | None = None, watch: tuple[IntArray, FloatArray] | None = None) -> int:
+        """Up to ``len(position)`` steps of ``dt``, the k-th under (``position[k]``, ``velocity[k]``,
+        ``rotary[k]``) as :class:`SurfaceCommand` fields (NaN: not given), in compiled runs of steps.
+
+        Each step is exactly :meth:`step` (the same compiled functions in the same order, so the
+        results are the same bit for bit); what differs is that the per-step Python (the payout target,
+        the stub, the dispatch: ~2.5 µs) is paid once per run of steps (kernel.advance), a run ending
+        at a step that needs Python (events, a geometry refresh, a split or merge).  The first steps
+        after a change of dt are :meth:`step` calls (the scheme's weights depend on the last two dt).
+
+        ``rotary`` is finite (0: the surface held in rotation, as ``rotary_speed=None``).
+        ``record`` (``(len(position), kernel.REC_COLUMNS)``, optional) receives each step's hook load,
+        bottom force, iterations and convergence and, with ``watch`` (kernel.watch_loads' integer and float
+        arrays), its downhole tension and load-limit flags.  Returns the steps done: all of them, or
+        fewer when the topology changed (a split or merge: per-node arrays a caller holds, such as a
+        watch, are stale; call again for the rest).  Raises as :meth:`step` (ConvergenceError,
+        PulledOutError) with :attr:`advanced` = the steps done before.
+        """
+        if not (dt > 0.0 and math.isfinite(dt)):
+            raise ValueError(f"time step must be positive and finite, got {dt!r}")
+        m = len(position)
+        if record is None:
+            record = np.empty((m, kernel.REC_COLUMNS))
+        watch_i, watch_f = watch if watch is not None else (_NO_WATCH_I, _NO_WATCH_F)
+        s = self._scalars
+        version = self._spool.version
+        k = 0
+        self.advanced = 0
+        while k < m and self._spool.version == version:
+            if s[kernel.S_DT1] != dt or s[kernel.S_DT2] != dt:  # the weights change over the next steps
+                self.step(dt, SurfaceCommand(position=_given(position[k]), velocity=_given(velocity[k]),
+                                             rotary_speed=float(rotary[k])))
+                record[k, kernel.REC_HOOK] = s[kernel.S_HOOK]
+                record[k, kernel.REC_BOTTOM] = s[kernel.S_BOT_F]
+                record[k, kernel.REC_ITER] = s[kernel.S_ITER]
+                record[k, kernel.REC_CONV] = s[kernel.S_CONV]
+                if watch is not None:
+                    kernel.watch_loads(self._nodes, watch_i, watch_f, record, k)
+                k += 1
+                self.advanced = k
+                continue
+            w = self._weights(dt, dt, dt)
+            done, why = kernel.advance(self._fast_arithmetic, self._nodes, self._slots, self._extra, self._pieces,
+                                       self._index, s, w, self._spool.state, dt, position[k:], velocity[k:],
+                                       rotary[k:], watch_i, watch_f, record[k:])
+            k += done
+            self.advanced = k
+            if why == kernel.ADV_PULLED_OUT:
+                self._spool.pulled_out(self, float(s[kernel.S_TIME]) + dt)
+            if why == kernel.ADV_DONE:
+                self._state_view = None
+                self._last_dt = dt
+                continue
+            bad = why == kernel.ADV_DIVERGED
+            topology = not bad and self._spool.stub_out_of_range
+            self._after_steps(dt, bad=bad, topology=topology)
+            self.advanced = k
+        return k
 
     def refresh_geometry(self) -> None:
         """Recompute every per-node row that depends on where the node is in the hole (issue 10).
@@ -1089,6 +1166,9 @@ class Engine:
                 event = Event(time=time, kind="torque_limit", detail=f"surface torque reached {limit or 0.0:.0f} N·m")
             elif code_int == kernel.EV_BOTTOM_RELEASE:
                 event = Event(time=time, kind="bottom_release", detail=f"bottom broke free at {value:.0f} N")
+            elif code_int == kernel.EV_TD_TAG and self.scenario.bottom.at_depth is not None \
+                    and s[kernel.P_BOTTOM_STUCK] == 0.0:
+                event = self._land(time)
             elif code_int == kernel.EV_TD_TAG:
                 event = Event(time=time, kind="td_tag", detail="the tool sets down on TD")
             elif code_int == kernel.EV_TD_LIFT_OFF:
@@ -1099,6 +1179,28 @@ class Engine:
                 state = _JAR_STATES[code_int - kernel.EV_JAR]
                 event = Event(time=time, kind=f"jar_{state.value}", detail=f"jar force {value:.0f} N")
             self.events.append(event)
+
+    def _land(self, time: float) -> Event:
+        """``bottom.at_depth``: the tool has landed there (the kernel's TD contact, set at that depth, tagged in
+        this step and holds it there); from now on it is stuck where it landed.
+
+        The contact becomes the stuck hold: same hold target (the landing depth) and spring, so the reaction
+        goes on continuously, but no lift-off (``S_TD_DOWN`` 0, as a ``stuck`` bottom's hold); the rotation is
+        held where it is, ``P_BOTTOM_STUCK`` set (a bit stick no longer releases it; it also marks the landing
+        done, in the flat state that fork/checkpoint/restore copy), the true TD back in ``P_TD_U``, and the
+        fast path's matrices marked for re-assembly (``S_DIRTY``).  Python only, at the end of the step the
+        kernel reported the tag in, whichever way it was stepped: exact to the step.
+        """
+        s, nodes, index = self._scalars, self._nodes, self._index
+        s[kernel.S_TD_DOWN] = 0.0
+        if math.isnan(s[kernel.S_BOT_ANG]):
+            s[kernel.S_BOT_ANG] = nodes[kernel.R_T + index[kernel.I_RING_T], -1]
+        s[kernel.P_BOTTOM_STUCK] = 1.0
+        s[kernel.P_TD_U] = self._td_u
+        s[kernel.S_DIRTY] = 1.0
+        self._state_view = None
+        return Event(time=time, kind="bottom_stuck",
+                     detail=f"the tool lands at md {self.tool_md:.3f} m and is stuck there")
 
     @property
     def initial_u_bottom(self) -> float:
@@ -1185,6 +1287,15 @@ _JAR_CODES = {
 _JAR_STATES = {code: state for state, code in _JAR_CODES.items()}
 #: Distinct (dt, dt₁, dt₂) step histories whose scheme weights are kept.
 _WEIGHT_CACHE_SIZE = 64
+
+#: ``Engine.advance`` without a load watch (kernel.watch_loads).
+_NO_WATCH_I = np.zeros(0, dtype=np.int64)
+_NO_WATCH_F = np.zeros(0)
+
+
+def _given(value: float) -> float | None:
+    """A command field of ``Engine.advance``'s arrays: NaN is "not given"."""
+    return None if math.isnan(value) else float(value)
 
 
 def point_values(top: float, element_values: FloatArray, bottom: float, below_share: FloatArray) -> FloatArray:

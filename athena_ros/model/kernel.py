@@ -2149,3 +2149,171 @@ def after_step_fast(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: Floa
     if sticking > 0.0:
         stick_slow_nodes(nodes, s, u, theta, dt)
         s[S_DIRTY] = 1.0  # and the next step counts the stuck nodes again
+
+
+# ============================================================================ many steps in one call
+#
+# ``Engine.advance`` (engine.py): the steps of one fixed dt under per-step commands, in one compiled
+# call, so that the per-step Python of ``Engine.step`` (the payout target, the stub, the numba dispatch
+# of nine arguments: ~2.5 µs, as much as a whole linear step of 1,000 elements) is paid once per call.
+# Each step is exactly what ``Engine.step`` does (the same functions in the same order: the results are
+# the same bit for bit, test_advance.py); the loop stops after any step that needs Python: events to
+# collect, a geometry refresh due, a split or merge at the surface, a non-finite solution, or before a
+# step that would pull the string out.
+
+# The payout state of the surface (payout.Spool.state; payout.py for what each means).
+SP_TRAVEL = 0  # m, the surface's travel since t = 0 (+ into the hole), as the depth counter measures it
+SP_PAYOUT = 1  # m, rest length paid in since t = 0
+SP_STUB = 2  # m, rest length between the surface and node 0
+SP_TOP_LENGTH = 3  # m, the top (spooled) section's length at t = 0
+SP_W_STUB = 4  # N/m, the along-hole weight per length of the stub
+SP_COMPLIANCE = 5  # 1/N, 1/EA of the top section
+SP_H = 6  # m, the split length (the scenario's element length)
+SP_MERGE_AT = 7  # m, the stub at which the top element merges (−inf: it may not)
+SP_PULLED = 8  # m, the payout the refused step would have made (pulled out)
+SP_SIZE = 9
+
+# Why ``advance`` stopped.
+ADV_DONE, ADV_PYTHON, ADV_DIVERGED, ADV_PULLED_OUT = 0, 1, 2, 3
+
+# Columns of ``advance``'s per-step record.
+REC_HOOK, REC_ITER, REC_CONV, REC_FLAGS, REC_DOWN, REC_MAX_T, REC_MAX_T_E = 0, 1, 2, 3, 4, 5, 6
+REC_SECTION, REC_TORQUE, REC_TORQUE_E, REC_CABLE, REC_BOTTOM = 7, 8, 9, 10, 11
+REC_COLUMNS = 12
+
+# The load watch of a step (:func:`watch_loads`): ``watch_i`` = (node, cablehead element, sections k,
+# first element of each section…, its end…), ``watch_f`` = (share, safe working load, make-up torque
+# of each section…).  Empty arrays: no watch.
+WI_NODE, WI_CABLE, WI_SECTIONS, WI_FIRST = 0, 1, 2, 3
+WF_SHARE, WF_SWL, WF_LIMIT = 0, 1, 2
+
+
+@numba.njit(cache=True, nogil=True, **NO_NRT)
+def payout_target(nodes: FloatArray, s: FloatArray, sp: FloatArray, dt: float, position: float,
+                  velocity: float) -> float:
+    """Node 0's hold target for this step, and the payout it makes (payout.py, ``Spool.target``).
+
+    ``position``: the travel at the sheave commanded for the end of the step (NaN: none); else
+    ``velocity`` (m/s; NaN or 0: no motion).  The rest length paid in is the travel divided by the
+    stretch at the surface, ``ΔX/(1 + T_s/EA)``, with ``T_s`` = the top element's tension + node 0's
+    weight + the stub's (the static hook load; the hold reaction carries ~0.1 N of rounding).  Returns
+    NaN, leaving the state as it was, when the step would pull the top section out of the hole
+    (``sp[SP_PULLED]`` = the payout it would have made).
+    """
+    if math.isnan(position):
+        if math.isnan(velocity) or velocity == 0.0:
+            return s[S_SURF_POS]
+        travel = sp[SP_TRAVEL] + velocity * dt
+    else:
+        travel = position
+    change = travel - sp[SP_TRAVEL]
+    if change == 0.0:
+        return s[S_SURF_POS]
+    tension = nodes[R_TENSION, 0] + nodes[R_GRAVITY, 0] + sp[SP_W_STUB] * sp[SP_STUB]
+    rest = change / (1.0 + tension * sp[SP_COMPLIANCE])
+    payout = sp[SP_PAYOUT] + rest
+    if sp[SP_TOP_LENGTH] + payout < 0.0:
+        sp[SP_PULLED] = payout
+        return math.nan
+    sp[SP_TRAVEL] = travel
+    sp[SP_PAYOUT] = payout
+    sp[SP_STUB] = sp[SP_STUB] + rest
+    return s[S_SURF_POS] + change
+
+
+@numba.njit(cache=True, nogil=True, **NO_NRT)
+def stub_after_step(s: FloatArray, sp: FloatArray) -> bool:
+    """The stub's weight onto the hook load; True when a split or merge is due (the stub out of its range)."""
+    stub = sp[SP_STUB]
+    if stub == 0.0:
+        return False
+    s[S_HOOK] = s[S_HOOK] + sp[SP_W_STUB] * stub
+    return not (sp[SP_MERGE_AT] < stub < sp[SP_H])
+
+
+@numba.njit(cache=True, nogil=True, **NO_NRT)
+def watch_loads(nodes: FloatArray, watch_i: IntArray, watch_f: FloatArray, record: FloatArray, k: int) -> None:
+    """One step's downhole tension and load limits into ``record[k]``; ``REC_FLAGS`` a bit mask:
+    1 safe working load passed, 2 a section's make-up torque, 4 cable compression at the cablehead.
+
+    The tension at interior node ``node``'s own point is ``T_below + s·(T_above − T_below)`` (as
+    Engine.point_values); then the largest element tension and its element, the first section over
+    its make-up torque with the torque and element, and the cablehead tension.
+    """
+    n_e = nodes.shape[1] - 1
+    tension = nodes[R_TENSION]
+    torque = nodes[R_TORQUE]
+    node = watch_i[WI_NODE]
+    flags = 0
+    if 0 < node < n_e:
+        record[k, REC_DOWN] = tension[node] + watch_f[WF_SHARE] * (tension[node - 1] - tension[node])
+    swl = watch_f[WF_SWL]
+    if swl > 0.0:
+        e_max = 0
+        for e in range(n_e):
+            if tension[e] > tension[e_max]:
+                e_max = e
+        record[k, REC_MAX_T] = tension[e_max]
+        record[k, REC_MAX_T_E] = e_max
+        if tension[e_max] > swl:
+            flags |= 1
+    sections = watch_i[WI_SECTIONS]
+    for j in range(sections):
+        first = watch_i[WI_FIRST + j]
+        worst = first
+        for e in range(first, watch_i[WI_FIRST + sections + j]):
+            if abs(torque[e]) > abs(torque[worst]):
+                worst = e
+        if abs(torque[worst]) > watch_f[WF_LIMIT + j]:
+            record[k, REC_SECTION] = j
+            record[k, REC_TORQUE] = abs(torque[worst])
+            record[k, REC_TORQUE_E] = worst
+            flags |= 2
+            break
+    cable = watch_i[WI_CABLE]
+    if cable >= 0:
+        record[k, REC_CABLE] = tension[cable]
+        if tension[cable] < 0.0:
+            flags |= 4
+    record[k, REC_FLAGS] = flags
+
+
+@numba.njit(cache=True, nogil=True, **NO_NRT)
+def advance(fast: bool, nodes: FloatArray, slots: FloatArray, extra: FloatArray, pieces: FloatArray,
+            index: IntArray, s: FloatArray, w: FloatArray, sp: FloatArray, dt: float, position: FloatArray,
+            velocity: FloatArray, rotary: FloatArray, watch_i: IntArray, watch_f: FloatArray,
+            record: FloatArray) -> tuple[int, int]:
+    """Up to ``position.size`` steps of ``dt`` (the k-th under ``position[k]``, ``velocity[k]``,
+    ``rotary[k]``: :func:`payout_target`), in the fast or the exact arithmetic; ``w`` must be the
+    weights of this dt after two steps of it (``S_DT1 = S_DT2 = dt``), the same for every step.
+
+    Per step, ``record[k]``: the hook load (with the stub's weight), the bottom force, iterations,
+    convergence and, with
+    a watch (``watch_i.size > 0``), :func:`watch_loads`.  Returns (steps done, why it stopped:
+    ``ADV_DONE``; ``ADV_PYTHON`` after a step with events, a geometry refresh due or a split/merge
+    due; ``ADV_DIVERGED`` after a non-finite step (counted); ``ADV_PULLED_OUT`` before the step
+    that would pull the string out, not counted).
+    """
+    watching = watch_i.size > 0
+    for k in range(position.size):
+        target = payout_target(nodes, s, sp, dt, position[k], velocity[k])
+        if math.isnan(target):
+            return k, ADV_PULLED_OUT
+        if fast:
+            bad = step_fast(nodes, slots, extra, index, s, w, dt, target, rotary[k])
+        else:
+            bad = step(nodes, pieces, index, s, w, dt, target, rotary[k])
+        if bad:
+            record[k, REC_ITER] = s[S_ITER]
+            record[k, REC_CONV] = 0.0
+            return k + 1, ADV_DIVERGED
+        topology = stub_after_step(s, sp)
+        record[k, REC_HOOK] = s[S_HOOK]
+        record[k, REC_BOTTOM] = s[S_BOT_F]
+        record[k, REC_ITER] = s[S_ITER]
+        record[k, REC_CONV] = s[S_CONV]
+        if watching:
+            watch_loads(nodes, watch_i, watch_f, record, k)
+        if topology or s[S_GEO_DUE] != 0.0 or s[S_NEV] != 0.0:
+            return k + 1, ADV_PYTHON
+    return position.size, ADV_DONE

@@ -171,14 +171,42 @@ class _Columns:
         return self.view
 
 
+class _Slot:
+    """A float of :attr:`Spool.state` (kernel.SP_*) as an attribute: the compiled step reads and updates
+    the same numbers (kernel.payout_target, kernel.stub_after_step), Python reads them by name."""
+
+    def __init__(self, index: int) -> None:
+        self.index = index
+
+    def __get__(self, spool: Spool, owner: type | None = None) -> float:
+        return float(spool.state[self.index])
+
+    def __set__(self, spool: Spool, value: float) -> None:
+        spool.state[self.index] = value
+
+
 class Spool:
-    """The payout bookkeeping of one engine and its splits and merges (module docstring)."""
+    """The payout bookkeeping of one engine and its splits and merges (module docstring).
+
+    The numbers a step reads and updates live in the float array :attr:`state` (``kernel.SP_*``), so that
+    the compiled step (``Engine.step`` and the many-step ``Engine.advance``) and Python share them.
+    """
+
+    travel = _Slot(kernel.SP_TRAVEL)
+    payout = _Slot(kernel.SP_PAYOUT)
+    stub = _Slot(kernel.SP_STUB)
+    top_length = _Slot(kernel.SP_TOP_LENGTH)
+    stub_weight_per_length = _Slot(kernel.SP_W_STUB)
+    compliance = _Slot(kernel.SP_COMPLIANCE)
+    element_length = _Slot(kernel.SP_H)
+    merge_at = _Slot(kernel.SP_MERGE_AT)
 
     def __init__(self, engine: Engine) -> None:
         scenario = engine.scenario
         mesh = engine.mesh
         top = mesh.properties[0]
         self.top = top
+        self.state = np.zeros(kernel.SP_SIZE)
         self.element_length = float(scenario.solver.element_length)
         #: The surface's travel since t = 0, m (+ into the hole): the length of string that passed the sheave
         #: as the depth counter measures it (stretched at the surface tension): what the command gives.
@@ -228,51 +256,43 @@ class Spool:
         """Node 0's hold target for this step from the command (the payout it makes), kernel coordinates.
 
         Raises :class:`PulledOutError` (after recording the ``pulled_out`` event) when the command would
-        pull the top section out of the hole.  Plain float arithmetic: it runs every step.
+        pull the top section out of the hole.  The arithmetic is :func:`kernel.payout_target`'s (the many-step
+        ``Engine.advance`` runs the same function): the rest length paid in is ``ΔX/(1 + T_s/EA)``, with the
+        tension at the surface from the top element's tension, node 0's weight and the stub's (the static hook
+        load: the hook load itself, a hold-spring reaction K_hold·Δu, carries ~0.1 N of rounding that would
+        couple the two arithmetics' round-off into the target; fast vs exact parted by 2.5e-5 of range).
         """
-        s = engine._scalars
         position = command.position
-        if position is None:
-            velocity = command.velocity
-            if velocity is None or velocity == 0.0:
-                return s.item(kernel.S_SURF_POS)
-            travel = self.travel + velocity * dt
-        else:
-            travel = float(position)
-        change = travel - self.travel
-        if change == 0.0:
-            return s.item(kernel.S_SURF_POS)
-        # The tension at the surface from the top element's tension, node 0's weight and the stub's (the static
-        # hook load): the hook load itself, a hold-spring reaction K_hold·Δu, carries ~0.1 N of rounding that would
-        # couple the two arithmetics' round-off into the target (fast vs exact parted by 2.5e-5 of range).
-        nodes = engine._nodes
-        tension = (nodes.item((kernel.R_TENSION, 0)) + nodes.item((kernel.R_GRAVITY, 0))
-                   + self.stub_weight_per_length * self.stub)
-        rest = change / (1.0 + tension * self.compliance)  # the string passes the sheave stretched by T_s/EA
-        payout = self.payout + rest
-        if self.top_length + payout < 0.0:
-            self._pulled_out(engine, payout, s.item(kernel.S_TIME) + dt)
-        self.travel = travel
-        self.payout = payout
-        self.stub += rest
-        return s.item(kernel.S_SURF_POS) + change
+        velocity = command.velocity
+        target = kernel.payout_target(engine._nodes, engine._scalars, self.state, dt,
+                                      math.nan if position is None else float(position),
+                                      math.nan if velocity is None else float(velocity))
+        if math.isnan(target):
+            self.pulled_out(engine, engine._scalars.item(kernel.S_TIME) + dt)
+        return target
 
-    def _pulled_out(self, engine: Engine, payout: float, t: float) -> None:
-
+    def pulled_out(self, engine: Engine, t: float) -> None:
+        """Record the ``pulled_out`` event of the step ending at ``t`` that the kernel refused, and raise."""
+        payout = float(self.state[kernel.SP_PULLED])
         detail = (f"pulled out past the top section: {self.top_length:.2f} m of it was in the hole, "
                   f"the surface has pulled {-payout:.2f} m")
         engine.events.append(Event(time=t, kind=PULLED_OUT, detail=detail))
         raise PulledOutError(f"the string was pulled out of the hole at t = {t:.6g} s ({detail})")
 
     def after_step(self, engine: Engine) -> None:
-        """The stub's weight onto the hook load; split or merge when the stub is out of its range."""
+        """The stub's weight onto the hook load (kernel.stub_after_step); split or merge when the stub is out
+        of its range."""
+        if kernel.stub_after_step(engine._scalars, self.state):
+            self.split_or_merge(engine)
+
+    @property
+    def stub_out_of_range(self) -> bool:
+        """Whether a split or merge is due (what kernel.stub_after_step returned after the last step)."""
         stub = self.stub
-        if stub == 0.0:
-            return
-        s = engine._scalars
-        s[kernel.S_HOOK] = s.item(kernel.S_HOOK) + self.stub_weight_per_length * stub
-        if self.merge_at < stub < self.element_length:
-            return
+        return stub != 0.0 and not (self.merge_at < stub < self.element_length)
+
+    def split_or_merge(self, engine: Engine) -> None:
+        """Split or merge the top element until the stub is within its range (kernel.stub_after_step said so)."""
         while self.stub >= self.element_length:
             self._split(engine)
             self._merge_limit(engine)

@@ -46,10 +46,10 @@ from concurrent.futures import TimeoutError as FutureTimeout
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, NamedTuple
 
-import numba
 import numpy as np
 
 from athena_ros.errors import ConvergenceError
+from athena_ros.model import kernel
 from athena_ros.model.config import Scenario, SectionKind
 from athena_ros.model.engine import Engine, Event, SurfaceCommand
 from athena_ros.twin import topics
@@ -141,50 +141,6 @@ def downhole_node_of(scenario: Scenario, engine: Engine, probe: str = "") -> int
     return int(np.asarray(engine.node_md).size) - 1
 
 
-#: Result slots of :func:`_watch` (one float array, reused every step).
-_W_MAX_T, _W_MAX_T_E, _W_SECTION, _W_TORQUE, _W_TORQUE_E, _W_CABLE, _W_DOWN = range(7)
-
-
-@numba.njit(cache=True, nogil=True)
-def _watch(tension: np.ndarray, torque: np.ndarray, node: int, share: float, swl: float, first: np.ndarray,
-           last: np.ndarray, limit: np.ndarray, cable_e: int, out: np.ndarray) -> int:
-    """One step's downhole tension and limit check; a bit mask: 1 safe working load, 2 make-up
-    torque, 4 cable compression.
-
-    ``out`` receives the tension at interior node ``node``'s own point (``T_below + s·(T_above −
-    T_below)``, as Engine.point_values), the worst tension and its element, the first section over
-    its make-up torque with the torque and element, and the cablehead tension.
-    """
-    flags = 0
-    if 0 < node <= tension.size - 1:
-        out[_W_DOWN] = tension[node] + share * (tension[node - 1] - tension[node])
-    if swl > 0.0:
-        e_max = 0
-        for e in range(tension.size):
-            if tension[e] > tension[e_max]:
-                e_max = e
-        out[_W_MAX_T] = tension[e_max]
-        out[_W_MAX_T_E] = e_max
-        if tension[e_max] > swl:
-            flags |= 1
-    for k in range(limit.size):
-        worst = first[k]
-        for e in range(first[k], last[k]):
-            if abs(torque[e]) > abs(torque[worst]):
-                worst = e
-        if abs(torque[worst]) > limit[k]:
-            out[_W_SECTION] = k
-            out[_W_TORQUE] = abs(torque[worst])
-            out[_W_TORQUE_E] = worst
-            flags |= 2
-            break
-    if cable_e >= 0:
-        out[_W_CABLE] = tension[cable_e]
-        if tension[cable_e] < 0.0:
-            flags |= 4
-    return flags
-
-
 # --------------------------------------------------------------------------- results
 
 
@@ -254,12 +210,17 @@ class _Watch:
         self._setup(engine)
 
     def _setup(self, engine: Engine) -> None:
-        self.tension = engine.element_tension
-        self.torque = engine.element_torque
         self.last_node = int(np.asarray(engine.node_md).size) - 1
         self.node = min(max(self.node, 0), self.last_node)
         self.share = downhole_share(engine, self.node)
         self.interior = 0 < self.node < self.last_node
+        lim = self.limits
+        #: kernel.watch_loads' arrays (Engine.advance's ``watch``).
+        self.arrays = (
+            np.concatenate([[self.node, lim.cablehead_element, lim.section_first.size], lim.section_first,
+                            lim.section_last]).astype(np.int64),
+            np.concatenate([[self.share, lim.safe_working_load or 0.0], lim.section_limit]).astype(float),
+        )
 
     def refresh(self, engine: Engine) -> None:
         """After a topology change: the node at the same distance from the bottom, the limits on the new nodes."""
@@ -272,6 +233,19 @@ class _Watch:
         self._setup(engine)
 
 
+#: Steps per ``Engine.advance`` call of a projection (its per-step record is this many rows).
+CHUNK_STEPS = 4096
+
+
+def _command_arrays(command: SurfaceCommand | CommandAt, times: np.ndarray) -> tuple[np.ndarray, ...]:
+    """``Engine.advance``'s (position, velocity, rotary) for steps ending at ``times``."""
+    commands = [command] * times.size if isinstance(command, SurfaceCommand) else [command(t) for t in times]
+    position = np.array([math.nan if c.position is None else c.position for c in commands], dtype=float)
+    velocity = np.array([math.nan if c.velocity is None else c.velocity for c in commands], dtype=float)
+    rotary = np.array([c.rotary_speed or 0.0 for c in commands], dtype=float)
+    return position, velocity, rotary
+
+
 def project(
     engine: Engine,
     *,
@@ -282,70 +256,77 @@ def project(
     limits: LoadLimits | None = None,
     series_step: float = SERIES_STEP,
     horizon: float | None = None,
-    on_step: Callable[[float, float, list[Event]], None] | None = None,
 ) -> ForecastResult:
     """Step ``engine`` (a fork: it is consumed) through ``steps`` = (t_end, dt) under ``command``
     (one :class:`SurfaceCommand` for every step, or ``command(t_end)``).
 
     Model time starts at ``start_time`` (the engine's state); points of the series every
-    ``series_step`` (the first at ``start_time``).  ``on_step(t, dt, events)`` is called after each
-    step.  A diverging step ends the forecast (``error`` says why).  The per-step work besides the
-    engine's step is one compiled pass (:func:`_watch`) and a few comparisons.
+    ``series_step`` (the first at ``start_time``).  A diverging step ends the forecast (``error``
+    says why).  The steps run in compiled runs (``Engine.advance``, the same arithmetic as
+    ``Engine.step``) with the load watch in the same loop (kernel.watch_loads: the downhole tension,
+    the safe working load, make-up torques and the cablehead, every step); Python reads the per-step
+    record of each run (the largest downhole tension, the first pass of each limit, the series).
     """
     wall = wallclock.perf_counter()
     passes: list[LimitPass] = []
     done: set[str] = set()
     events: list[Event] = list(engine.pop_events())
-    out = np.zeros(7)
     w = _Watch(engine, downhole_node, limits if limits is not None else _NO_LIMITS)
-    lim = w.limits
-    swl = lim.safe_working_load or 0.0
-    fixed, command_at = (command, None) if isinstance(command, SurfaceCommand) else (SurfaceCommand(), command)
+    schedule = np.array([(t, dt) for t, dt in steps], dtype=float).reshape(-1, 2)
 
-    def downhole() -> float:
+    def downhole(record: np.ndarray) -> np.ndarray:
         if w.interior:
-            return float(out[_W_DOWN])
-        return engine.hookload if w.node == 0 else engine.bottom_force
+            return record[:, kernel.REC_DOWN]
+        return record[:, kernel.REC_HOOK] if w.node == 0 else record[:, kernel.REC_BOTTOM]
 
-    _watch(w.tension, w.torque, w.node, w.share, 0.0, lim.section_first, lim.section_last, lim.section_limit, -1, out)
+    now = np.zeros((1, kernel.REC_COLUMNS))
+    now[0, kernel.REC_HOOK], now[0, kernel.REC_BOTTOM] = engine.hookload, engine.bottom_force
+    kernel.watch_loads(engine._nodes, *w.arrays, now, 0)
     times = [start_time]
     hook = [engine.hookload]
-    worst = downhole()
+    worst = float(downhole(now)[0])
     worst_time = start_time
     down = [worst]
     next_point = start_time + series_step - 1e-9 * series_step
     count = 0
     t = start_time
     error: str | None = None
-    step = engine.step
-    for t, dt in steps:
+    i = 0
+    while i < len(schedule) and error is None:
+        dt = schedule[i, 1]
+        j = i + 1
+        while j < len(schedule) and j - i < CHUNK_STEPS and schedule[j, 1] == dt:
+            j += 1
+        ends = schedule[i:j, 0]
+        record = np.zeros((j - i, kernel.REC_COLUMNS))
         try:
-            step(dt, fixed if command_at is None else command_at(t))
+            n = engine.advance(dt, *_command_arrays(command, ends), record=record, watch=w.arrays)
         except ConvergenceError as err:
-            error = str(err)
+            n, error = engine.advanced - 1, str(err)  # the diverged step is not part of the forecast
+        if n <= 0:
             break
-        count += 1
+        ends, record = ends[:n], record[:n]
+        values = downhole(record)
+        best = int(np.argmax(values))
+        if values[best] > worst:
+            worst, worst_time = float(values[best]), float(ends[best])
+        for row in np.flatnonzero(record[:, kernel.REC_FLAGS]):
+            _note_limits(int(record[row, kernel.REC_FLAGS]), record[row], w.limits, float(ends[row]), done, passes)
+        k = int(np.searchsorted(ends, next_point))
+        while k < n:
+            times.append(float(ends[k]))
+            hook.append(float(record[k, kernel.REC_HOOK]))
+            down.append(float(values[k]))
+            while next_point <= ends[k]:
+                next_point += series_step
+            k = int(np.searchsorted(ends, next_point))
+        if engine.events:
+            events.extend(engine.pop_events())
+        count += n
+        t = float(ends[-1])
+        i += n
         if getattr(engine, "topology_version", None) != w.version:
             w.refresh(engine)
-            lim = w.limits
-        flags = _watch(w.tension, w.torque, w.node, w.share, swl, lim.section_first, lim.section_last,
-                       lim.section_limit, lim.cablehead_element, out)
-        value = float(out[_W_DOWN]) if w.interior else downhole()
-        if value > worst:
-            worst, worst_time = value, t
-        if flags:
-            _note_limits(flags, out, lim, t, done, passes)
-        new = engine.pop_events() if engine.events else _NO_EVENTS
-        if new:
-            events.extend(new)
-        if t >= next_point:
-            times.append(t)
-            hook.append(engine.hookload)
-            down.append(value)
-            while next_point <= t:
-                next_point += series_step
-        if on_step is not None:
-            on_step(t, dt, new)
     return ForecastResult(
         start_time=start_time,
         horizon=horizon if horizon is not None else t - start_time,
@@ -366,27 +347,27 @@ def project(
 
 def _note_limits(flags: int, out: np.ndarray, limits: LoadLimits, t: float, done: set[str],
                  passes: list[LimitPass]) -> None:
-    """The first pass of each limit (the core's alarm codes and wording)."""
+    """The first pass of each limit (the core's alarm codes and wording); ``out`` a row of the record."""
     md = limits.element_md
     if flags & 1 and "SAFE WORKING LOAD" not in done:
         done.add("SAFE WORKING LOAD")
-        e = int(out[_W_MAX_T_E])
+        e = int(out[kernel.REC_MAX_T_E])
         passes.append(LimitPass(t, "SAFE WORKING LOAD",
-                                f"tension {out[_W_MAX_T]:.0f} N at {md[e]:.1f} m exceeds the safe working load "
+                                f"tension {out[kernel.REC_MAX_T]:.0f} N at {md[e]:.1f} m exceeds the safe working load "
                                 f"{limits.safe_working_load:.0f} N"))
     if flags & 2:
-        k = int(out[_W_SECTION])
+        k = int(out[kernel.REC_SECTION])
         code = f"MAKE-UP TORQUE {limits.section_names[k]}"
         if code not in done:
             done.add(code)
-            e = int(out[_W_TORQUE_E])
-            passes.append(LimitPass(t, code, f"torque {out[_W_TORQUE]:.0f} N·m at {md[e]:.1f} m exceeds the make-up "
-                                             f"torque {limits.section_limit[k]:.0f} N·m of section "
+            e = int(out[kernel.REC_TORQUE_E])
+            passes.append(LimitPass(t, code, f"torque {out[kernel.REC_TORQUE]:.0f} N·m at {md[e]:.1f} m exceeds the "
+                                             f"make-up torque {limits.section_limit[k]:.0f} N·m of section "
                                              f"{limits.section_names[k]}"))
     if flags & 4 and "CABLE COMPRESSION" not in done:
         done.add("CABLE COMPRESSION")
         passes.append(LimitPass(t, "CABLE COMPRESSION",
-                                f"cable in compression at the cablehead: tension {out[_W_CABLE]:.0f} N"))
+                                f"cable in compression at the cablehead: tension {out[kernel.REC_CABLE]:.0f} N"))
 
 
 #: No limits watched (``project(limits=None)``) and no events (shared, never appended to).
