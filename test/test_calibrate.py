@@ -158,7 +158,7 @@ def test_live_estimate_converges_within_a_minute(trip_bag: Path, tmp_path: Path)
     """Live calibration (twin/calibration.py) in ``athena replay``: the twin starts at μ_d = 0.15 on the
     trip bag (truth 0.27); with calibration_window 20 s, calibration_period 10 s and calibration_apply,
     every estimate from the first full window (20 s of bag time) on is within 2 % of 0.27 (the live fit takes
-    each signal's offset, not the hook load's 2 % gain error, which pulls μ_d up by about 1 %), each is applied
+    the hook load's gain and offset and the torque's offset: test_calibration_gain.py), each is applied
     (a CALIBRATION line on alarms), and friction/estimate is in the output bag."""
     from athena_ros import bag as bags
     from athena_ros.replay import replay_to_folder

@@ -12,10 +12,19 @@ scenario's ratio μ_s/μ_d), and μ_d is fitted to the window's hook load and
 torque readings by :func:`scipy.optimize.least_squares` — the residuals of
 :mod:`athena_ros.twin.residuals`, each signal scaled by its noise (robust
 estimate from the readings, as ``athena calibrate``: 1.4826·MAD(Δ²m)/√6) and
-less its mean (the sensor's offset, a load cell's tare; a gain error of the hook
-load is not taken out, and pulls μ_d by about its size: 2 % of gain, ~1 % of μ_d on
-the bundled trip).  The 1-σ is from the
-Jacobian and the residual variance, σ² = s²·(JᵀJ)⁻¹ (athena_ros/calibrate.py).
+less the sensor's own error, fitted in closed form at every evaluation as
+``athena calibrate --sensor linear`` does (variable projection,
+:func:`sensor_terms`): the hook load's gain and offset (measured ≈ a·predicted +
+b: a deadline-anchor cell's reeving and calibration, its tare), the torque's
+offset (its gain is trusted: friction torque is proportional to μ, so a free
+torque gain would leave μ undetermined; the torque fixes μ and the hook load its
+gain).  ``CalibrationSettings.sensor`` = ``"offset"`` takes only each signal's
+offset (the live fit before session 4): a hook-load gain error g then pulls μ_d by
+about (g − 1) on the hook load's share of the fit, 1–2 % of μ_d for the 2 % gain
+of the bundled trip (test_calibrate.py measures both).  A window without
+rotation carries little torque to separate gain from friction: its σ says so.
+The 1-σ is from the Jacobian and the residual variance, σ² = s²·(JᵀJ)⁻¹ with
+the sensor terms counted out of the degrees of freedom (athena_ros/calibrate.py).
 
 The refit runs in a background thread in the live node (the engine's numba
 kernel releases the GIL) and inline in ``athena replay`` (``background=False``:
@@ -68,21 +77,27 @@ DIFF_STEP = 1e-2
 MAX_EVALUATIONS = 20
 #: 1.4826 · MAD = σ for normal noise; the second difference of white noise has variance 6σ².
 MAD_TO_SIGMA = 1.4826
+#: The sensor models of the live fit (``CalibrationSettings.sensor``; as athena calibrate's ``--sensor``).
+SENSORS = ("linear", "offset")
 
 
 @dataclass(frozen=True, kw_only=True)
 class CalibrationSettings:
-    """``calibration_window`` (s, 0 = off), ``calibration_period`` (s), ``calibration_apply``."""
+    """``calibration_window`` (s, 0 = off), ``calibration_period`` (s), ``calibration_apply``; ``sensor``: the
+    sensor terms the fit takes out (module docstring; no node parameter: ``linear``, the hook load's gain too)."""
 
     window: float = 0.0
     period: float = 10.0
     apply: bool = False
+    sensor: str = "linear"
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.window) and self.window >= 0):
             raise InputError(f"calibration settings: window must be ≥ 0 s (got {self.window!r})")
         if not (math.isfinite(self.period) and self.period > 0):
             raise InputError(f"calibration settings: period must be > 0 s (got {self.period!r})")
+        if self.sensor not in SENSORS:
+            raise InputError(f"calibration settings: sensor must be one of {', '.join(SENSORS)} (got {self.sensor!r})")
 
     @property
     def enabled(self) -> bool:
@@ -144,6 +159,21 @@ def noise_level(values: np.ndarray) -> float:
         return math.nan
     second = np.diff(values, 2)
     return MAD_TO_SIGMA * float(np.median(np.abs(second - np.median(second)))) / math.sqrt(6.0)
+
+
+def sensor_terms(signal: str, measured: np.ndarray, predicted: np.ndarray, sensor: str) -> tuple[float, float]:
+    """(gain, offset) of ``signal``'s sensor, fitted in closed form (least squares; athena_ros.calibrate's
+    ``sensor_terms``, kept here: the twin does not import the offline tool): ``linear`` gives the hook load a
+    gain (where its predictions vary), everything else an offset only."""
+    if sensor == "linear" and signal == "hookload" and measured.size > 2 and float(np.var(predicted)) > 0:
+        gain, offset = np.polyfit(predicted, measured, 1)
+        return float(gain), float(offset)
+    return 1.0, float(np.mean(measured - predicted))
+
+
+def sensor_count(signals: Sequence[str], sensor: str) -> int:
+    """The sensor terms a fit of ``signals`` takes (degrees of freedom)."""
+    return sum(2 if sensor == "linear" and s == "hookload" else 1 for s in signals)
 
 
 def friction_with(friction: FrictionSpec, dynamic: float) -> FrictionSpec:
@@ -268,7 +298,7 @@ class LiveCalibrator:
 
     def _refit(self, window: _Window) -> None:
         try:
-            estimate = fit_window(self.scenario, window, self._make_core)
+            estimate = fit_window(self.scenario, window, self._make_core, sensor=self.settings.sensor)
         except Exception as err:
             self.failures += 1
             self.last_problem = f"{type(err).__name__}: {err}"
@@ -315,8 +345,9 @@ def _predict(scenario: Scenario, window: _Window, dynamic: float,
     return out
 
 
-def fit_window(scenario: Scenario, window: _Window, make_core: CoreFactory) -> Estimate | None:
-    """Fit μ_d over one window (module docstring); None without readings."""
+def fit_window(scenario: Scenario, window: _Window, make_core: CoreFactory,
+               sensor: str = "linear") -> Estimate | None:
+    """Fit μ_d over one window (module docstring; ``sensor``: the sensor terms); None without readings."""
     from scipy.optimize import least_squares
 
     assert scenario.friction is not None
@@ -339,8 +370,10 @@ def fit_window(scenario: Scenario, window: _Window, make_core: CoreFactory) -> E
         parts = []
         for s in keys:
             p = np.array([found[s].get(k, (math.nan, math.nan))[1] for k in keys[s]])
-            r = measured[s] - p
-            parts.append((r - np.mean(r)) / noise[s])  # less the sensor's offset
+            if not np.all(np.isfinite(p)):
+                raise ArithmeticError("a trial replay gave no prediction for some readings (diverged?)")
+            gain, offset = sensor_terms(s, measured[s], p, sensor)
+            parts.append((measured[s] - gain * p - offset) / noise[s])  # less the sensor's own error
         vector = np.concatenate(parts)
         if not np.all(np.isfinite(vector)):
             raise ArithmeticError("a trial replay gave no prediction for some readings (diverged?)")
@@ -369,7 +402,7 @@ def fit_window(scenario: Scenario, window: _Window, make_core: CoreFactory) -> E
     theta = np.asarray(result.x, dtype=float)
     f = fun(theta)
     J = jac(theta)
-    dof = max(1, f.size - 1 - len(keys))
+    dof = max(1, f.size - 1 - sensor_count(tuple(keys), sensor))
     s2 = float(f @ f) / dof
     jtj = float((J.T @ J)[0, 0])
     sigma = math.sqrt(s2 / jtj) if jtj > 0 else math.inf
