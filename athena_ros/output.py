@@ -183,8 +183,9 @@ def summary(result: SimulationResult, system: UnitSystem) -> dict[str, Any]:
     }
 
 
-#: Engine events of the string in the hole (payout / pull-in, the hole bottom): listed in ``depth.events``.
-DEPTH_EVENTS = ("td_tag", "td_lift_off", "pulled_out")
+#: Engine events of the string in the hole (payout / pull-in, the hole bottom, a landing that sticks):
+#: listed in ``depth.events``.
+DEPTH_EVENTS = ("td_tag", "td_lift_off", "bottom_stuck", "pulled_out")
 
 
 def depth_summary(result: SimulationResult, system: UnitSystem) -> dict[str, Any]:

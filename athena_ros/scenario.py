@@ -61,6 +61,9 @@ Choices this loader makes where scenario.md leaves room:
 * ``bottom.release_force`` / ``stiffness`` may be present whatever the
   condition (scenario.md's example lists them with ``free``); they are only
   required for ``stuck_until`` / ``spring``.
+* ``bottom.at_depth`` (a length, only with ``condition: stuck``): the tool runs
+  in free and becomes stuck where it lands at that MD; at least the string's
+  length (the bottom's MD at t = 0), at most ``well.depth``.
 * ``friction.intervals``: cased and open hole with their own factors, by md
   in the hole (fixed there as the string moves), in order of depth and not
   overlapping (an interval may start where the one before ends), within
@@ -832,11 +835,24 @@ def _material(value: _Value) -> Material:
 # --- bottom, surface, friction, damping, solver, probes ---------------------------------------------
 
 
-def _bottom(value: _Value) -> BottomSpec:
-    bottom = value.mapping({"condition", "release_force", "stiffness", "bit_torque", "bit_stick"})
+def _bottom(value: _Value, *, depth: float, string_length: float) -> BottomSpec:
+    bottom = value.mapping({"condition", "release_force", "stiffness", "bit_torque", "bit_stick", "at_depth"})
     condition_value = bottom.get("condition")
     condition = BottomCondition.FREE if condition_value is None else condition_value.choice(BottomCondition)
     why = f' for condition "{condition.value}"'
+    at_value = bottom.get("at_depth")
+    at_depth = None
+    if at_value is not None:
+        if condition is not BottomCondition.STUCK:
+            raise at_value.error(f'a landing depth needs condition "stuck" (the tool becomes stuck where it '
+                                 f'lands), not "{condition.value}"')
+        at_depth = _positive(at_value, Dimension.LENGTH, high=_DEPTH)
+        if at_depth > depth:
+            raise at_value.error(f"{at_value.shown} is deeper than well.depth "
+                                 f"({format_quantity(depth, Dimension.LENGTH)})")
+        if at_depth < string_length * (1.0 - 1e-12):
+            raise at_value.error(f"{at_value.shown} is shallower than the bottom of the string at t = 0 "
+                                 f"({format_quantity(string_length, Dimension.LENGTH)}): it can only land deeper")
     if condition is BottomCondition.STUCK_UNTIL:
         bottom.require("release_force", why=why)
     if condition is BottomCondition.SPRING:
@@ -859,6 +875,7 @@ def _bottom(value: _Value) -> BottomSpec:
         stiffness=_optional(bottom, "stiffness", _positive_of(Dimension.STIFFNESS, low=_SOFTEST, high=_STIFFNESS)),
         bit_torque=_optional(bottom, "bit_torque", _non_negative_of(Dimension.TORQUE, high=_TORQUE)),
         bit_stick=bit_stick,
+        at_depth=at_depth,
     )
 
 
@@ -1424,7 +1441,8 @@ def _parse(text: str, source: _Source, *, default_name: str, path: Path | None, 
         well=well,
         string=string,
         solver=_solver(top.require("solver"), live=live, string=string),
-        bottom=BottomSpec() if bottom_value is None else _bottom(bottom_value),
+        bottom=BottomSpec() if bottom_value is None else _bottom(bottom_value, depth=well.depth,
+                                                                     string_length=string_length),
         surface=SurfaceSpec() if surface_value is None else _surface(surface_value, live=live),
         friction=None if friction_value is None else _friction(friction_value, depth=well.depth, depth_line=depth_line),
         damping=DampingSpec() if damping_value is None else _damping(damping_value),

@@ -147,11 +147,15 @@ class BitStick:
 
 @dataclass(frozen=True, kw_only=True)
 class BottomSpec:
+    """What holds the bottom node.  ``at_depth`` (m, ``stuck`` only): free until the bottom node lands at
+    that MD (a compression-only contact there, as on TD), then stuck where it landed (docs/scenario.md)."""
+
     condition: BottomCondition = BottomCondition.FREE
     release_force: float | None = None
     stiffness: float | None = None
     bit_torque: float | None = None
     bit_stick: BitStick | None = None
+    at_depth: float | None = None
 
 
 #: A piecewise-linear profile: ((t0, y0), (t1, y1), ...) with t increasing.
