@@ -13,7 +13,11 @@
   a refresh.  Two meshes and steps.
 * The refresh rule does not move results: halving REFRESH_FRACTION changes the hook load of a
   trip into an S-shaped well with friction by less than a tenth of the element-length
-  discretisation error (50 ft against 100 ft elements), with both schemes.
+  discretisation error (50 ft against 100 ft elements), with both schemes; below
+  ELEMENT_SCALE_FLOOR (10 ft) the refresh distance stays 0.2 ft, and at 5 ft and 2.5 ft elements
+  (where 2% of the element refreshed two and four times as often) it moves the hook load by a
+  tenth of the mesh-halving difference at 5 ft, by less than the weight and drag of 0.2 ft of
+  string at 2.5 ft (geometry_update.py "The refresh rule").
 """
 
 from __future__ import annotations
@@ -58,13 +62,14 @@ def _s_well(**changes: object) -> WellSpec:
     return replace(well, **changes)  # type: ignore[arg-type]
 
 
-def test_refresh_is_the_set_up_law_at_the_current_depths() -> None:
+@pytest.mark.parametrize("element", [50.0 * FT, 2.0 * FT])
+def test_refresh_is_the_set_up_law_at_the_current_depths(element: float) -> None:
     scenario = Scenario(
         name="S well, tortuous, cased and open hole, a BHA",
         well=_s_well(tortuosity=Tortuosity(amplitude=math.radians(0.5), period=100.0 * FT)),
         string=(Section(kind=SectionKind.PIPE, length=5000.0 * FT, od=5.0 * IN, id=4.276 * IN),
                 Section(kind=SectionKind.TOOL, length=60.0 * FT, od=6.5 * IN, id=2.8 * IN)),
-        solver=SolverSpec(element_length=50.0 * FT, dt=1e-3, duration=1.0),
+        solver=SolverSpec(element_length=element, dt=1e-3, duration=1.0),
         friction=FrictionSpec(dynamic=0.25, static=0.3,
                               intervals=(FrictionInterval(start=0.0, end=3000.0 * FT, dynamic=0.15, static=0.2),)),
     )
@@ -209,6 +214,75 @@ def test_halving_the_refresh_tolerance_moves_less_than_the_mesh(scheme: SchemeNa
     mesh_effect = np.max(np.abs(default - coarse))
     assert mesh_effect > 1e-4 * np.max(np.abs(default))  # a real discretisation error to compare with
     assert refresh_effect < 0.1 * mesh_effect, (refresh_effect, mesh_effect)
+
+
+def test_the_element_scale_floor() -> None:
+    """The refresh distance is REFRESH_FRACTION of the element length down to ELEMENT_SCALE_FLOOR (10 ft), of the
+    floor below it (0.2 ft), and never more than that of the station spacing (~98 ft here)."""
+    limits = {}
+    for element in (50.0 * FT, 10.0 * FT, 2.5 * FT, 1.0 * FT):
+        limits[element] = Engine(_s_trip(element, SchemeName.SIMPLE))._geometry_follower.limit
+    fraction, floor = geometry_update.REFRESH_FRACTION, geometry_update.ELEMENT_SCALE_FLOOR
+    assert floor == pytest.approx(10.0 * FT)
+    assert limits[50.0 * FT] == pytest.approx(fraction * 50.0 * FT, rel=1e-12)
+    assert limits[10.0 * FT] == limits[2.5 * FT] == limits[1.0 * FT] == pytest.approx(fraction * floor, rel=1e-12)
+
+
+def _mean_hook_history(scenario: Scenario, monkeypatch: pytest.MonkeyPatch, *, fraction: float,
+                       floor: float) -> tuple[np.ndarray, int]:
+    """The hook load averaged over each second of the S-well trip (1,000 steps), and the refresh count.
+
+    Averaged: at fine meshes the instantaneous hook load carries a step-to-step rounding jitter of
+    2.6-10.5 N (measured; it grows with the travel) that is itself more than a tenth of the 5 ft
+    against 2.5 ft element difference whatever the refresh rule (test_geometry_follow's 50 ft case
+    reads instantaneous values: there the mesh difference is ~470 N)."""
+    monkeypatch.setattr(geometry_update, "REFRESH_FRACTION", fraction)
+    monkeypatch.setattr(geometry_update, "ELEMENT_SCALE_FLOOR", floor)
+    engine = Engine(scenario, fast_arithmetic=True)
+    dt = scenario.solver.dt
+    command = SurfaceCommand(velocity=float(scenario.surface.velocity[0][1]))  # type: ignore[index]
+    means, total = [], 0.0
+    for k in range(1, round(scenario.solver.duration / dt) + 1):
+        engine.step(dt, command)
+        total += engine.hookload
+        if k % 1000 == 0:
+            means.append(total / 1000.0)
+            total = 0.0
+    return np.array(means), engine._geometry_follower.refreshes
+
+
+@pytest.mark.parametrize("scheme", [SchemeName.SIMPLE, SchemeName.FORWARD])
+def test_the_floor_moves_fine_meshes_less_than_the_mesh(scheme: SchemeName, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Below ELEMENT_SCALE_FLOOR (10 ft) the refresh distance stays 0.2 ft where the old rule (2% of the element)
+    shrank with the element.  The S-well trip at 120 ft/min (μ 0.3), the hook load's 1 s means:
+
+    * 5 ft elements (the old rule refreshed twice as often): the floor's result is within a tenth of the
+      5 ft against 10 ft difference of the old rule's (measured 0.03-0.04);
+    * 2.5 ft elements (the old rule refreshed four times as often): halving REFRESH_FRACTION moves the result
+      by much less than halving the element (measured 0.11-0.16 of it), the floor against the old rule by
+      0.17-0.27 of it, i.e. 3.6-6.1 N (0.8-1.4 lbf, 2e-5 of the hook load): within the weight and drag of the
+      lag, (1 + μ)·w·δ with δ = 0.2 ft (the physics bound: the lag shifts the geometry by ≤ δ along the hole).
+    """
+    floor = geometry_update.ELEMENT_SCALE_FLOOR
+    fraction = geometry_update.REFRESH_FRACTION
+    trip = {h: _s_trip(h * FT, scheme) for h in (10.0, 5.0, 2.5)}
+    coarse, _ = _mean_hook_history(trip[10.0], monkeypatch, fraction=fraction, floor=floor)
+    new5, count_new5 = _mean_hook_history(trip[5.0], monkeypatch, fraction=fraction, floor=floor)
+    old5, count_old5 = _mean_hook_history(trip[5.0], monkeypatch, fraction=fraction, floor=0.0)
+    new25, count_new25 = _mean_hook_history(trip[2.5], monkeypatch, fraction=fraction, floor=floor)
+    halved25, _ = _mean_hook_history(trip[2.5], monkeypatch, fraction=fraction / 2.0, floor=floor)
+    old25, count_old25 = _mean_hook_history(trip[2.5], monkeypatch, fraction=fraction, floor=0.0)
+    assert count_old5 > 1.8 * count_new5 and count_old25 > 3.6 * count_new25  # the old rule refreshed far more
+    mesh5 = np.max(np.abs(old5 - coarse))  # 5 ft against 10 ft (~50 N)
+    mesh25 = np.max(np.abs(old25 - old5))  # 2.5 ft against 5 ft (~21 N)
+    assert mesh25 < 0.7 * mesh5  # first order in the element: a real discretisation error at both meshes
+    assert np.max(np.abs(new5 - old5)) < 0.1 * mesh5
+    assert np.max(np.abs(new25 - halved25)) < 0.25 * mesh25
+    lag = np.max(np.abs(new25 - old25))
+    assert lag < 0.35 * mesh25
+    engine = Engine(trip[2.5])
+    w = engine.mesh.properties[0].buoyed_weight_per_length
+    assert lag < (1.0 + 0.3) * w * fraction * floor, (lag, w * fraction * floor)
 
 
 # --------------------------------------------------------------------------- a trip against the broomstick

@@ -40,32 +40,55 @@ buckling state reads its loads), ``Engine.geometry`` stays the t = 0 geometry.
 **The refresh rule.**  The geometry is recomputed when some node has moved by
 more than ``REFRESH_FRACTION`` (2%) of the smallest geometry scale since the last
 refresh (never in a straight hole without ``friction.intervals``: there nothing depends
-on the depth, only a split or merge refreshes) (:func:`geometry_scale`: the scenario's element length, the median
-survey-station spacing, the tortuosity period; a tortuous hole is resampled at an
-eighth of its period, so that is covered too).  Between refreshes a node's geometry
-is that of a point at most that distance away.  Why that scale: the quantities that
-move are continuous in the node depths (piece lengths, the tangent and its turn vary
-continuously along a minimum-curvature path), so a lag δ shifts the whole string's
-geometry by δ and moves the hook load by about the weight and drag of δ of string,
-while the mesh's own error is first order in the element length h: δ ∝ h keeps the
-lag a fixed small fraction of the discretisation error at any mesh.  Measured
-(test_geometry_follow.py, a 300 ft trip into an S-shaped well at 120 ft/min, μ 0.3):
-at 5% the lag moved the hook load by 17% (simple) and 26% (forward) of the 100 ft
-against 50 ft element difference when halved, hence 2%, where halving it moves it by
-less than a tenth of that difference.
+on the depth, only a split or merge refreshes) (:func:`geometry_scale`: the scenario's
+element length but at least ``ELEMENT_SCALE_FLOOR`` (10 ft), the median survey-station
+spacing, the tortuosity period; a tortuous hole is resampled at an eighth of its
+period, so that is covered too).  Between refreshes a node's geometry is that of a
+point at most that distance δ away.  What that lag does: the quantities that move are
+continuous in the node depths (piece lengths, the tangent and its turn vary
+continuously along a minimum-curvature path), so it shifts the whole string's geometry
+by between 0 and δ along the hole and moves the hook load by about the weight and drag
+of δ/2 of string, whatever the element length (measured on a 300 ft trip into an
+S-shaped well at 120 ft/min, μ 0.3, hook load ~306 kN, 1 s means: 0.2 ft of lag moves it
+by 2-6 N at 10, 5 and 2.5 ft elements), while the mesh's own error is first order in
+the element length h (the 5 ft against 10 ft difference ~50 N, 2.5 against 5 ft ~21 N,
+50 against 100 ft ~470 N).  δ = 2% of h keeps the lag a fixed small fraction of the
+discretisation error (at 5% the lag moved the hook load by 17% (simple) and 26%
+(forward) of the 100 ft against 50 ft difference when halved, hence 2%, where halving it
+moves it by less than a tenth of that difference); but below ~10 ft that error is
+already far below anything a user sees (~20 lbf in 69,000 lbf at 10 ft, load cells
+resolve ~0.1-1%), and a refresh is O(n): with δ ∝ h the refreshes per step grow ∝ n
+and following the geometry costs ∝ n² (the bench's 10,000 elements of 1 ft, tripping at
+60 ft/min: a refresh every ~20 steps, ~100 µs per step, as much as the step).  Hence the
+floor: below 10 ft of element the lag stays δ = 0.2 ft (a depth offset of at most
+0.2 ft, 0.1 ft on average: the depth counter's resolution), whose hook-load effect
+(measured ≤ 6 N, 1.4 lbf, 2e-5 of the load) is within the weight and drag (1 + μ)·w·δ of
+δ of string (~19 N here) and of the order of the hook load's own step-to-step rounding
+jitter at fine meshes (2.6-10.5 N).  Measured against the old rule (2% of h) at 5 ft
+elements (twice the refreshes): 0.03-0.04 of the 5 against 10 ft difference; at 2.5 ft
+(four times): 0.17-0.27 of the 2.5 against 5 ft difference, halving the fraction there
+0.11-0.16 of it (test_geometry_follow.py).  Every scenario with elements of 10 ft or more
+(all the examples and golden cases) refreshes exactly as before.  A refresh always
+recomputes every node's pieces from scratch at the current depths, so stations that
+crossed share boundaries since the last one are cut where they are now; between
+refreshes the pieces are those of the hole δ back, a consistent partition of it.
 
 The test is in the kernel (:func:`~athena_ros.model.kernel.geometry_due`: one
 vectorised pass ``max_i |u_i − u_ref,i| > limit`` at the end of each step, setting
 ``S_GEO_DUE``; the engine reads one scalar), so a step that is not due costs ~0.1 µs
-at 1,000 elements.  A refresh is one compiled pass over nodes and pieces
-(:func:`_follow`) plus the re-allocated piece arrays (their count changes as stations
-cross share boundaries) and a new ``ContactModel``.  Measured on the bench's coupled
-stick-slip case (``athena bench`` ``rotating``, 1,000 elements of 3 m, tripping at
-60 ft/min, 1 ms steps; shared 2-core machine under load, best of 9): a refresh
-~110 µs (the compiled pass ~80 µs) against ~20 µs for a step, i.e. ~5.5 steps; the
-limit (2% of 3 m = 6 cm) is reached every ~200 steps, so following the geometry costs
-~0.55 µs per step amortised (~3% of the step), ~0.3 µs at a 10 µs step.  It scales
-as ``refresh·v·dt/(fraction·h)``: coarser meshes and slower trips cost less.
+at 1,000 elements.  A refresh is two compiled passes: :func:`_follow` (the node
+tangents and buckling loads; the cuts; the pieces; their weights with the fast path's
+rows and ContactModel's contiguous piece arrays, each array allocated once, no Python
+temporaries) and :func:`_install` (the node rows, piece offsets and the new reference
+of the test into the engine's state), then a new ``ContactModel`` from those arrays (no
+copies).  Measured on the bench's coupled stick-slip case (``athena bench`` ``rotating``,
+tripping at 60 ft/min, 1 ms steps; shared 2-core machine under load, docs/performance.md
+"Geometry follower"): at 1,000 elements of 10 ft (limit 6 cm, every ~200 steps) a
+refresh ~0.16 ms, ~0.8 µs per step amortised; at 10,000 elements of 1 ft (limit 6 cm
+with the floor instead of 6 mm, every ~200 steps instead of ~20) a refresh ~0.9 ms
+inside the stepping loop (~0.4 ms with warm caches) instead of ~2 ms, ~4.5 µs per step
+amortised instead of ~100.  The cost scales as ``refresh·v·dt/(fraction·max(h, floor))``:
+coarser meshes and slower trips cost less.
 
 **The hole bottom** (kernel.hole_bottom): the bottom node's displacement at which it
 reaches ``well.depth`` (TD) is ``P_TD_U = u_n(0) + (TD − md_n(0))``
@@ -83,7 +106,7 @@ import numba
 import numpy as np
 from numpy.typing import NDArray
 
-from athena_ros.model import kernel
+from athena_ros.model import kernel, si
 from athena_ros.model.config import FrictionSpec, SectionKind
 from athena_ros.model.contact import ContactModel
 from athena_ros.model.friction import pieces as friction_pieces
@@ -96,13 +119,20 @@ IntArray = NDArray[np.int64]
 
 #: A refresh when some node has moved by more than this fraction of the smallest geometry scale.
 REFRESH_FRACTION = 0.02
+#: The element length counts in the geometry scale as at least this (module docstring "The refresh rule"):
+#: below it the lag (≤ 2% of it, 0.2 ft) stays put instead of shrinking with the elements.
+ELEMENT_SCALE_FLOOR = 10.0 * si.FOOT
 _RIGID_TOOLS = (SectionKind.TOOL, SectionKind.JAR, SectionKind.ACCELERATOR, SectionKind.FISH)
 
 
 # --------------------------------------------------------------------------- compiled passes
 
 
-@numba.njit(cache=True, nogil=True)
+# The compiled passes use error_model="numpy": IEEE rules for a division, no exception checks in the
+# loops (they made a straight interval's tangent ~6× slower); the results are bit for bit the same.
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _sinc(x: float) -> float:
     """sin(x)/x in numpy's ``np.sinc(x/π)`` arithmetic (well.py's)."""
     y = x / math.pi
@@ -112,10 +142,21 @@ def _sinc(x: float) -> float:
     return math.sin(z) / z
 
 
-@numba.njit(cache=True, nogil=True, inline="always")
-def _tangent(md: float, st_md: FloatArray, st_t: FloatArray, st_b: FloatArray, j: int) -> tuple[float, float, float, int]:
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _station_sinc(st_b: FloatArray) -> FloatArray:
+    """``sinc(β_j)`` of every station interval (the slerp's denominator, the same arithmetic as in the pass)."""
+    out = np.empty(st_b.size)
+    for j in range(st_b.size):
+        out[j] = _sinc(st_b[j])
+    return out
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def _tangent(md: float, st_md: FloatArray, st_t: FloatArray, st_b: FloatArray, st_sb: FloatArray,
+             j: int) -> tuple[float, float, float, int]:
     """Unit tangent at ``md`` (WellPath.tangent: slerp on the station interval); ``j`` a start hint
-    for the interval (the calls of one pass go down the hole), returned updated."""
+    for the interval (the calls of one pass go down the hole), returned updated; ``st_sb`` the
+    intervals' sinc(β) (:func:`_station_sinc`)."""
     x = max(md, 0.0)
     last = st_md.size - 2
     if j > last:
@@ -129,7 +170,7 @@ def _tangent(md: float, st_md: FloatArray, st_t: FloatArray, st_b: FloatArray, j
         return st_t[j, 0], st_t[j, 1], st_t[j, 2], j
     length = st_md[j + 1] - st_md[j]
     f = min(max((x - st_md[j]) / length, 0.0), 1.0)
-    sb = _sinc(b)
+    sb = st_sb[j]
     a1 = (1.0 - f) * _sinc((1.0 - f) * b) / sb
     a2 = f * _sinc(f * b) / sb
     tx = a1 * st_t[j, 0] + a2 * st_t[j + 1, 0]
@@ -139,25 +180,40 @@ def _tangent(md: float, st_md: FloatArray, st_t: FloatArray, st_b: FloatArray, j
     return tx / norm, ty / norm, tz / norm, j
 
 
-@numba.njit(cache=True, nogil=True)
-def _follow(md: FloatArray, st_md: FloatArray, st_t: FloatArray, st_b: FloatArray, weight: FloatArray,
-            half: FloatArray, buckling: FloatArray, node_length: FloatArray, tools: FloatArray, friction: FloatArray,
-            gravity: FloatArray, f_s: FloatArray, f_h: FloatArray, tool_force: FloatArray,
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _follow(md: FloatArray, st_md: FloatArray, st_t: FloatArray, st_b: FloatArray, st_sb: FloatArray,
+            weight: FloatArray, half: FloatArray, buckling: FloatArray, node_length: FloatArray, tools: FloatArray,
+            friction: FloatArray, gravity: FloatArray, f_s: FloatArray, f_h: FloatArray, tool_force: FloatArray,
             mu_d: FloatArray, mu_s: FloatArray, sin_inclination: FloatArray, curvature: FloatArray,
-            offset: IntArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """One refresh (module docstring) into the (n+1,) outputs; returns (pieces (P, 6), slots (6, n+1), extra (E, 7)).
+            offset: IntArray) -> tuple[FloatArray, FloatArray, FloatArray, IntArray, FloatArray, FloatArray]:
+    """One refresh (module docstring) into the (n+1,) outputs; returns (pieces (P, 6), slots (6, n+1),
+    extra (E, 7), piece_node (P,), a_p (P, 3), Δt̂_p (P, 3)) (the last two ContactModel's, contiguous).
 
     ``tools`` rows (top node, bottom node, length, EI, clearance); ``friction`` rows
     (start, end, μ_d, μ_s) of :func:`~athena_ros.model.friction.pieces` (empty: no intervals,
-    the factors are left as they are); ``half`` (n,) the half element lengths.
+    the factors are left as they are); ``half`` (n,) the half element lengths.  Four passes over the
+    nodes and pieces, each allocation once (the node's geometry; the cuts; the pieces; the weights
+    with the fast path's rows), the same arithmetic as the set-up (test_geometry_follow.py).
     """
     n1 = md.size
     n_st = st_md.size
+    # The node's tangent: the along-hole weight and the buckling loads at the current inclination
+    # (contact.critical_buckling_loads; ``buckling`` rows (EI·w/r_c, (EI·w²)^(1/3)), which do not
+    # depend on the depth; EI·w/r_c < 0: no buckling).
     j = 0
     for i in range(n1):
-        tx, ty, tz, j = _tangent(md[i], st_md, st_t, st_b, j)
+        tx, ty, tz, j = _tangent(md[i], st_md, st_t, st_b, st_sb, j)
         gravity[i] = weight[i] * tz
-        sin_inclination[i] = math.hypot(tx, ty)  # |t̂| = 1: sin I, I = atan2(√(t_N²+t_E²), t_D)
+        s = math.hypot(tx, ty)  # |t̂| = 1: sin I, I = atan2(√(t_N²+t_E²), t_D)
+        sin_inclination[i] = s
+        if buckling[i, 0] < 0.0:
+            f_s[i] = math.inf
+            f_h[i] = math.inf
+        else:
+            inclined = math.sqrt(buckling[i, 0] * s)
+            vertical = buckling[i, 1]
+            f_s[i] = max(2.0 * inclined, 2.55 * vertical)
+            f_h[i] = max(2.0 * math.sqrt(2.0) * inclined, 5.55 * vertical)
     # Cuts: the share boundaries (md_0, the mid-points, md_n) and the stations strictly inside.
     cap = n1 + 1 + n_st
     cuts = np.empty(cap)
@@ -166,14 +222,15 @@ def _follow(md: FloatArray, st_md: FloatArray, st_t: FloatArray, st_b: FloatArra
     k = 0
     while k < n_st and st_md[k] <= md[0]:
         k += 1
+    bottom = md[n1 - 1]
     for i in range(n1):
         lo = md[0] if i == 0 else 0.5 * (md[i - 1] + md[i])
-        hi = md[n1 - 1] if i == n1 - 1 else 0.5 * (md[i] + md[i + 1])
+        hi = bottom if i == n1 - 1 else 0.5 * (md[i] + md[i + 1])
         if count == 0 or lo > cuts[count - 1]:
             cuts[count] = lo
             owner[count] = i
             count += 1
-        while k < n_st and st_md[k] < hi and st_md[k] < md[n1 - 1]:
+        while k < n_st and st_md[k] < hi and st_md[k] < bottom:
             if st_md[k] > cuts[count - 1]:
                 cuts[count] = st_md[k]
                 owner[count] = i
@@ -188,75 +245,81 @@ def _follow(md: FloatArray, st_md: FloatArray, st_t: FloatArray, st_b: FloatArra
         cuts[1] = cuts[0]
         owner[1] = 0
         n_pieces = 1
-    pieces = np.zeros((n_pieces, 6))
-    plen = np.empty(n_pieces)
+    # The pieces: unit ĝ⊥ at the mid-point and the tangent turn Δt̂; each node's turn and share;
+    # ``offset`` = searchsorted(piece_node, i): the first piece at or after node i.
+    pieces = np.empty((n_pieces, 6))
     share_sum = np.zeros(n1)
     turn = np.zeros(n1)
     j = 0
-    t0x, t0y, t0z, j = _tangent(cuts[0], st_md, st_t, st_b, j)
+    t0x, t0y, t0z, j = _tangent(cuts[0], st_md, st_t, st_b, st_sb, j)
+    node = 0
+    owners = 0
     for p in range(n_pieces):
-        node = owner[p]
+        o = owner[p]
+        if node <= o:
+            owners += 1
+            while node <= o:
+                offset[node] = p
+                node += 1
         start, end = cuts[p], cuts[p + 1]
-        mx, my, mz, j = _tangent(0.5 * (start + end), st_md, st_t, st_b, j)
-        t1x, t1y, t1z, j = _tangent(end, st_md, st_t, st_b, j)
+        mx, my, mz, j = _tangent(0.5 * (start + end), st_md, st_t, st_b, st_sb, j)
+        t1x, t1y, t1z, j = _tangent(end, st_md, st_t, st_b, st_sb, j)
         dx, dy, dz = t1x - t0x, t1y - t0y, t1z - t0z
         pieces[p, 3], pieces[p, 4], pieces[p, 5] = dx, dy, dz
         pieces[p, 0], pieces[p, 1], pieces[p, 2] = -mz * mx, -mz * my, 1.0 - mz * mz  # ĝ⊥, weighted below
         chord = math.sqrt(dx * dx + dy * dy + dz * dz)
         if chord > 0.0:
-            turn[node] += 2.0 * math.asin(min(chord / 2.0, 1.0))
-        plen[p] = end - start
-        share_sum[node] += plen[p]
+            turn[o] += 2.0 * math.asin(min(chord / 2.0, 1.0))
+        share_sum[o] += end - start
         t0x, t0y, t0z = t1x, t1y, t1z
-    for i in range(n1):
-        offset[i] = 0
-    first = np.full(n1, -1, dtype=np.int64)
-    for p in range(n_pieces - 1, -1, -1):
-        first[owner[p]] = p
-    nxt = n_pieces
-    for i in range(n1 - 1, -1, -1):  # searchsorted(piece_node, i): the first piece at or after node i
-        if first[i] >= 0:
-            nxt = first[i]
-        offset[i] = nxt
+    while node < n1:
+        offset[node] = n_pieces
+        node += 1
+    # The weights a_p = W_i·(Δs_p/ΔL_i)·ĝ⊥ and the fast path's arrays: each node's first piece as
+    # rows (``slots``), the further ones as (node, a, Δt̂) rows (``extra``).
+    slots = np.zeros((6, n1))
+    extra = np.empty((n_pieces - owners, 7))
+    weight_normal = np.empty((n_pieces, 3))
+    delta_tangent = np.empty((n_pieces, 3))
+    row = 0
     for p in range(n_pieces):
-        node = owner[p]
-        fraction = plen[p] / share_sum[node] if share_sum[node] > 0.0 else 1.0
-        a = weight[node] * fraction
+        o = owner[p]
+        total = share_sum[o]
+        fraction = (cuts[p + 1] - cuts[p]) / total if total > 0.0 else 1.0
+        a = weight[o] * fraction
         for c in range(3):
             pieces[p, c] = a * pieces[p, c]
+            weight_normal[p, c] = pieces[p, c]
+            delta_tangent[p, c] = pieces[p, 3 + c]
+        if p == offset[o]:
+            for c in range(6):
+                slots[c, o] = pieces[p, c]
+        else:
+            extra[row, 0] = o
+            for c in range(6):
+                extra[row, 1 + c] = pieces[p, c]
+            row += 1
     for i in range(n1):
         lo = md[0] if i == 0 else 0.5 * (md[i - 1] + md[i])
-        hi = md[n1 - 1] if i == n1 - 1 else 0.5 * (md[i] + md[i + 1])
+        hi = bottom if i == n1 - 1 else 0.5 * (md[i] + md[i + 1])
         share = hi - lo
         curvature[i] = turn[i] / share if share > 0.0 else 0.0
-    # Buckling loads at the current inclination (contact.critical_buckling_loads; ``buckling`` rows
-    # (EI·w/r_c, (EI·w²)^(1/3)), which do not depend on the depth; EI·w/r_c < 0: no buckling).
-    for i in range(n1):
-        if buckling[i, 0] < 0.0:
-            f_s[i] = math.inf
-            f_h[i] = math.inf
-            continue
-        inclined = math.sqrt(buckling[i, 0] * sin_inclination[i])
-        vertical = buckling[i, 1]
-        f_s[i] = max(2.0 * inclined, 2.55 * vertical)
-        f_h[i] = max(2.0 * math.sqrt(2.0) * inclined, 5.55 * vertical)
-    # Rigid tools through the curvature they are in now (contact.tool_bending_load).
-    for i in range(n1):
         tool_force[i] = 0.0
+    # Rigid tools through the curvature they are in now (contact.tool_bending_load).
     for r in range(tools.shape[0]):
-        top, bottom = int(tools[r, 0]), int(tools[r, 1])
+        top, low = int(tools[r, 0]), int(tools[r, 1])
         kappa = 0.0
-        for i in range(top, bottom + 1):
+        for i in range(top, low + 1):
             kappa = max(kappa, curvature[i])
         length, e, c = tools[r, 2], tools[r, 3], tools[r, 4]
         deflection = max(0.0, kappa * length ** 2 / 8.0 - c)
         load = 2.0 * 48.0 * e * deflection / length ** 3
         if load > 0.0:
             total = 0.0
-            for i in range(top, bottom + 1):
-                total += (0.5 if (i == top or i == bottom) else 1.0) * node_length[i]
-            for i in range(top, bottom + 1):
-                tool_force[i] += load * ((0.5 if (i == top or i == bottom) else 1.0) * node_length[i]) / total
+            for i in range(top, low + 1):
+                total += (0.5 if (i == top or i == low) else 1.0) * node_length[i]
+            for i in range(top, low + 1):
+                tool_force[i] += load * ((0.5 if (i == top or i == low) else 1.0) * node_length[i]) / total
     # Friction factors over the hole each node stands for (friction.node_factors).
     if friction.shape[0] > 0:
         for i in range(n1):
@@ -272,25 +335,23 @@ def _follow(md: FloatArray, st_md: FloatArray, st_t: FloatArray, st_b: FloatArra
                 sta += friction[q, 3] * fraction
             mu_d[i] = dyn
             mu_s[i] = sta
-    # The fast path's arrays: each node's first piece as rows, the further ones as (node, a, Δt̂).
-    slots = np.zeros((6, n1))
-    n_extra = 0
+    return pieces, slots, extra, owner[:n_pieces], weight_normal, delta_tangent
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _install(nodes: FloatArray, index: IntArray, u_row: int, gravity: FloatArray, f_s: FloatArray, f_h: FloatArray,
+             tool_force: FloatArray, offset: IntArray, n_pieces: int) -> None:
+    """A refresh's node rows and piece offsets into the engine's state, and the current displacements
+    as the reference of the refresh test (``R_GEO_REF``, kernel.geometry_due): one compiled pass."""
+    n1 = nodes.shape[1]
     for i in range(n1):
-        end = offset[i + 1] if i + 1 < n1 else n_pieces
-        if end > offset[i]:
-            for c in range(6):
-                slots[c, i] = pieces[offset[i], c]
-            n_extra += end - offset[i] - 1
-    extra = np.zeros((n_extra, 7))
-    row = 0
-    for i in range(n1):
-        end = offset[i + 1] if i + 1 < n1 else n_pieces
-        for p in range(offset[i] + 1, end):
-            extra[row, 0] = i
-            for c in range(6):
-                extra[row, 1 + c] = pieces[p, c]
-            row += 1
-    return pieces, slots, extra
+        nodes[kernel.R_GRAVITY, i] = gravity[i]
+        nodes[kernel.R_F_S, i] = f_s[i]
+        nodes[kernel.R_F_H, i] = f_h[i]
+        nodes[kernel.R_TOOL, i] = tool_force[i]
+        nodes[kernel.R_GEO_REF, i] = nodes[u_row, i]
+        index[kernel.I_PIECES + i] = offset[i]
+    index[kernel.I_PIECES + n1] = n_pieces
 
 
 # --------------------------------------------------------------------------- the engine's side
@@ -313,14 +374,16 @@ def td_displacement(engine: Engine) -> float:
 
 
 def geometry_scale(engine: Engine) -> float:
-    """The smallest geometry scale, m: the element length, the survey-station spacing, the tortuosity period.
+    """The smallest geometry scale, m: the element length (at least ``ELEMENT_SCALE_FLOOR``), the survey-station
+    spacing, the tortuosity period.
 
     The scenario's element length (not the shortest element: a section's remainder or a jar can
-    be a few feet, and a node's geometry error scales with the share it stands for) and the median
+    be a few feet, and a node's geometry error scales with the share it stands for; no less than
+    ``ELEMENT_SCALE_FLOOR``: module docstring "The refresh rule") and the median
     station spacing (a shape's breakpoint may cut one arc into a short and a long interval with
     the same curvature; a tortuous hole's spacing is P/8).
     """
-    scales = [float(engine.scenario.solver.element_length)]
+    scales = [max(float(engine.scenario.solver.element_length), ELEMENT_SCALE_FLOOR)]
     stations = np.diff(engine.path.survey.md)
     if stations.size:
         scales.append(float(np.median(stations)))
@@ -342,6 +405,7 @@ class GeometryFollower:
         self._st_md = np.ascontiguousarray(path.survey.md, dtype=np.float64)
         self._st_t = np.ascontiguousarray(path.station_tangent, dtype=np.float64)
         self._st_b = np.ascontiguousarray(path.station_dogleg, dtype=np.float64)
+        self._st_sb = _station_sinc(self._st_b)
         #: A straight hole (no dogleg anywhere: vertical or slant, no tortuosity): nothing a node reads depends
         #: on its depth (W·cos I, the pieces' weight vectors and zero turns, the buckling loads, a tool's bending
         #: force are the same everywhere), so only a change of the node count refreshes.
@@ -405,13 +469,12 @@ class GeometryFollower:
         md = current_node_md(engine)
         gravity, f_s, f_h, tool, mu_d, mu_s, sin_inclination, curvature = (np.empty(n1) for _ in range(8))
         offset = np.empty(n1, dtype=np.int64)
-        pieces, slots, extra = _follow(md, self._st_md, self._st_t, self._st_b, self._weight, self._half,
-                                       self._buckling, self._node_length, self._tools, self._friction,
-                                       gravity, f_s, f_h, tool, mu_d, mu_s, sin_inclination, curvature, offset)
-        nodes[kernel.R_GRAVITY] = gravity
-        nodes[kernel.R_F_S] = f_s
-        nodes[kernel.R_F_H] = f_h
-        nodes[kernel.R_TOOL] = tool
+        pieces, slots, extra, piece_node, weight_normal, delta_tangent = _follow(
+            md, self._st_md, self._st_t, self._st_b, self._st_sb, self._weight, self._half, self._buckling,
+            self._node_length, self._tools, self._friction, gravity, f_s, f_h, tool, mu_d, mu_s, sin_inclination,
+            curvature, offset)
+        _install(nodes, index, kernel.R_U + int(index[kernel.I_RING_U]), gravity, f_s, f_h, tool, offset,
+                 pieces.shape[0])
         if self._friction.shape[0]:
             mu_max = float(mu_s.max()) if mu_s.size else 0.0
             nodes[kernel.R_MU_D] = mu_d
@@ -420,17 +483,14 @@ class GeometryFollower:
             engine.mu_dynamic = mu_d
             engine.mu_static = mu_max
             engine.static_ratio = nodes[kernel.R_SRATIO].copy()
-        engine._pieces = np.ascontiguousarray(pieces)
+        engine._pieces = pieces
         engine._slots = slots
         engine._extra = extra
-        index[kernel.I_PIECES:kernel.I_PIECES + n1] = offset
-        index[kernel.I_PIECES + n1] = pieces.shape[0]
         engine.gravity = gravity
         old = engine.contact
         engine.contact = ContactModel(
-            piece_node=np.repeat(np.arange(n1), np.diff(np.append(offset, pieces.shape[0]))),
-            piece_offset=offset.copy(), piece_weight_normal=pieces[:, :3].copy(),
-            piece_delta_tangent=pieces[:, 3:].copy(), node_length=old.node_length,
+            piece_node=piece_node, piece_offset=offset, piece_weight_normal=weight_normal,
+            piece_delta_tangent=delta_tangent, node_length=old.node_length,
             bending_stiffness=old.bending_stiffness, clearance=old.clearance, sinusoidal_load=f_s,
             helical_load=f_h, tool_bending_force=tool,
         )
@@ -439,7 +499,8 @@ class GeometryFollower:
         self.curvature = curvature
         # N of the stored tension was the old geometry's: the next step evaluates it anew (no matrix changed).
         s[kernel.S_NCUR] = 0.0
-        self._mark(engine)
+        s[kernel.P_GEO_LIMIT] = self.limit
+        s[kernel.S_GEO_DUE] = 0.0
         self.refreshes += 1
         self.seconds += time.perf_counter() - start
 
