@@ -6,7 +6,7 @@
 What the live node does once per ``1/forecast_rate`` (athena_ros/twin/forecast.py): fork the twin's
 engine (``Engine.fork``) and project it ``--horizon`` s ahead under the current inputs held
 (``Forecaster.run``: the engine's own step, the downhole tension, the series and the load limits
-watched every step).  The well is the live twin's demo (config/bags/demo_wireline_jarring.yaml)
+watched every step).  The well is the jarring well (config/bags/jarring_stuck_fish.yaml: the live twin's demo well with the fish stuck from t = 0)
 meshed like ``bench_twin.py --elements``, picked up at 60 ft/min for 1 s before the fork, so the
 forecast sees the jar fire.  Reported (best and median of ``--repeats``): the fork, the forecast's
 wall time, the same steps as a bare ``Engine.advance`` (the engine's share), and their
@@ -76,7 +76,7 @@ def main(argv: list[str] | None = None) -> int:
     assert result is not None
     per_step = (statistics.median(walls) - statistics.median(bares)) / result.steps
     out = {
-        "well": "config/bags/demo_wireline_jarring.yaml",
+        "well": "config/bags/jarring_stuck_fish.yaml",
         "elements": elements,
         "horizon_s": args.horizon,
         "dt_s": args.dt,

@@ -4,7 +4,7 @@
     .venv/bin/python bench/bench_memory.py [--minutes 60] [--dt 0.001] [--elements 100] [--json out.json]
 
 Runs :class:`~athena_ros.twin.core.TwinCore` (no ROS, no recording: the live
-path's own state) on the demo jarring well (``config/bags/demo_wireline_jarring.yaml``)
+path's own state) on the jarring well (``config/bags/jarring_stuck_fish.yaml``, the fish stuck from t = 0)
 meshed into ``--elements`` elements, for ``--minutes`` of model time, as fast
 as it goes, the way the node drives it:
 
@@ -44,7 +44,7 @@ from athena_ros.model.config import Scenario  # noqa: E402
 from athena_ros.scenario import load_scenario  # noqa: E402
 from athena_ros.twin.core import NS, InputKind, TwinCore, TwinSettings  # noqa: E402
 
-WELL = ROOT / "config" / "bags" / "demo_wireline_jarring.yaml"
+WELL = ROOT / "config" / "bags" / "jarring_stuck_fish.yaml"
 T0 = 1_704_067_200 * NS
 TICK_NS = 4_000_000  # the node's 250 Hz tick
 INPUT_NS = 20_000_000  # 50 Hz inputs

@@ -5,7 +5,7 @@
                                          [--json out.json]
 
 Starts ``athena_twin`` as its own process (wall time, Fast DDS, a private
-domain) on ``config/bags/demo_wireline_jarring.yaml`` (``--elements N``: the
+domain) on ``config/bags/jarring_stuck_fish.yaml`` (``--elements N``: the
 same well with ``solver.element_length`` set so that it has about N elements,
 the issue-9 target case is ``--elements 1000``), publishes a scripted
 winch speed at 50 Hz from this process (pick up / slack off at 60 ft/min,
@@ -54,7 +54,7 @@ from athena_ros.ros.testing import RosPeer, TwinProcess, diagnostic_values  # no
 from athena_ros.twin import topics  # noqa: E402
 from athena_ros.twin.forecast import DEFAULT_HORIZON, DEFAULT_RATE  # noqa: E402
 
-WELL = ROOT / "config" / "bags" / "demo_wireline_jarring.yaml"
+WELL = ROOT / "config" / "bags" / "jarring_stuck_fish.yaml"  # the jarring from t = 0 (the demo runs in first)
 SPEED = 60 * si.FOOT / si.MINUTE  # m/s
 
 

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Make the committed bags from their scenarios: ``python scripts/make_test_bags.py [--check]``.
+"""Make the committed bags from their scenarios: ``python scripts/make_test_bags.py [--check] [--only NAME ...]``.
 
 Each bag is what a rig recorder would have captured while the scenario's
 surface motion was run: the motion inputs (``surface/winch/velocity``,
@@ -12,9 +12,12 @@ deterministic, so re-running the script reproduces the bags' messages.
 
 * ``test/data/bags/cable_pickup/``        (scenarios/cable_pickup.yaml, 2.5 s)
 * ``test/data/bags/topdrive_bit_stick/``  (scenarios/topdrive_bit_stick.yaml, 3 s)
-* ``config/bags/demo_surface_motion/``    (config/bags/demo_wireline_jarring.yaml, 60 s)
+* ``config/bags/demo_surface_motion/``    (config/bags/demo_wireline_jarring.yaml, 90 s: run in, land, jar)
 
-``--check`` rebuilds into a temporary directory and fails if any message differs.
+``--check`` rebuilds into a temporary directory and fails if any message differs.  ``--only NAME``
+(the folder's name, e.g. ``demo_surface_motion``; repeatable) makes or checks just those bags: the
+"measured" signals come from the current engine, so regenerating every bag after a model change
+rewrites the others too (regenerate a bag on purpose, in a commit that says why).
 """
 
 from __future__ import annotations
@@ -111,16 +114,25 @@ def _same(a: Path, b: Path) -> bool:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--check", action="store_true", help="verify the committed bags instead of writing them")
+    parser.add_argument("--only", action="append", metavar="NAME", help="only this bag (folder name; repeatable)")
     args = parser.parse_args(argv)
+    recipes = RECIPES
+    if args.only:
+        known = {Path(r.out).name: r for r in RECIPES}
+        unknown = [name for name in args.only if name not in known]
+        if unknown:
+            print(f"unknown bag {', '.join(unknown)}: one of {', '.join(known)}", file=sys.stderr)
+            return 2
+        recipes = tuple(known[name] for name in args.only)
     if args.check:
         with tempfile.TemporaryDirectory() as tmp:
-            bad = [r.out for r in RECIPES if not _same(make_bag(r, Path(tmp)), ROOT / r.out)]
+            bad = [r.out for r in recipes if not _same(make_bag(r, Path(tmp)), ROOT / r.out)]
         if bad:
             print(f"out of date: {', '.join(bad)} (run scripts/make_test_bags.py)", file=sys.stderr)
             return 1
         print("all bags up to date")
         return 0
-    for recipe in RECIPES:
+    for recipe in recipes:
         path = make_bag(recipe, ROOT)
         count = len(bags.read_bag(path, decode=False))
         print(f"wrote {path.relative_to(ROOT)} ({count} messages)")

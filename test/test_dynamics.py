@@ -580,7 +580,7 @@ def test_jar_free_travel_is_not_held_by_stiffness_proportional_damping(beta: flo
     (a dashpot of β·k_jar would hold it shut: the bug this guards against)."""
     from athena_ros.scenario import load_scenario
 
-    base = load_scenario("config/bags/demo_wireline_jarring.yaml")
+    base = load_scenario("config/bags/jarring_stuck_fish.yaml")  # the fish stuck from t = 0: the jar fires at ~8.7 s
     scenario = replace(
         base, damping=DampingSpec(stiffness_proportional=beta), solver=replace(base.solver, duration=10.0)
     )

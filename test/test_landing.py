@@ -33,7 +33,7 @@ import pytest
 
 from athena_ros.cli import main as athena
 from athena_ros.errors import ScenarioError
-from athena_ros.model import si
+from athena_ros.model import kernel, si
 from athena_ros.model.config import (
     BottomCondition,
     BottomSpec,
@@ -281,3 +281,27 @@ def test_cli_refuses_a_bad_at_depth_with_exit_2(tmp_path: Path, capsys: pytest.C
     assert athena(["simulate", str(path), "--out", str(tmp_path / "out"), "--no-plots"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and f"{path}:5: bottom.at_depth:" in err and "Traceback" not in err
+
+
+def test_compiled_runs_of_steps_land_on_the_same_step() -> None:
+    """``Engine.advance`` (compiled runs of steps; a run ends at a step with an event) lands as ``Engine.step``
+    does, bit for bit: the landing is handled where both collect the kernel's events."""
+    dt = 1e-3
+    scenario = _scenario(h=100 * si.FOOT, dt=dt, scheme=SchemeName.SIMPLE, at_depth=3010.5 * si.FOOT)
+    stepped, advanced = Engine(scenario), Engine(scenario)
+    speeds = [_smooth(k * dt, 60 * si.FOOT / si.MINUTE, 1.0, 3.0) for k in range(1, 3001)]
+    speeds += [_smooth(k * dt, -60 * si.FOOT / si.MINUTE, 1.0, 6.0) for k in range(1, 6001)]
+    hook = []
+    for v in speeds:
+        stepped.step(dt, SurfaceCommand(velocity=v))
+        hook.append(stepped.hookload)
+    velocity = np.array(speeds)
+    record = np.empty((velocity.size, kernel.REC_COLUMNS))
+    done = 0
+    while done < velocity.size:
+        done += advanced.advance(dt, np.full(velocity.size - done, np.nan), velocity[done:],
+                                 np.zeros(velocity.size - done), record=record[done:])
+    assert [(e.time, e.kind, e.detail) for e in advanced.events] == [(e.time, e.kind, e.detail) for e in stepped.events]
+    assert [e.kind for e in stepped.events] == ["bottom_stuck"]
+    assert advanced.tool_md == stepped.tool_md and advanced.bottom_force == stepped.bottom_force > 0.0
+    np.testing.assert_array_equal(record[:, kernel.REC_HOOK], hook)

@@ -233,10 +233,11 @@ def test_cable_compression_alarm_when_slacking_off_fast() -> None:
     assert wave > hanging
     feed(core, InputKind.WINCH_VELOCITY, 3.0, 1.0)
     alarms = [a for a in core.pop_alarms() if a.raised]
-    # the demo string hangs 54 ft above TD (within td_alarm_distance 30 m): running in raises APPROACHING TD
-    assert [a.code for a in alarms] == ["APPROACHING TD", "CABLE COMPRESSION"]
+    # the demo string hangs 354 ft above TD (beyond td_alarm_distance 30 m), its landing depth 176 ft below
+    # the tool: 3 m of running in raises the compression alone
+    assert [a.code for a in alarms] == ["CABLE COMPRESSION"]
     travel = 2438.4 / math.sqrt(CABLE_EA / (CABLE_WEIGHT / si.STANDARD_GRAVITY))
-    assert travel - 0.05 <= (alarms[1].stamp_ns - T0) / NS <= travel + 0.1
+    assert travel - 0.05 <= (alarms[0].stamp_ns - T0) / NS <= travel + 0.1
 
 
 SLANT_STICK_SLIP = Path(__file__).parents[1] / "config" / "scenarios" / "wireline_yoyo_slant_stick_slip.yaml"

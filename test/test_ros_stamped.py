@@ -119,10 +119,16 @@ def test_live_node_fed_joint_states_equals_the_replay_on_the_demo_bag(stamped: S
     replayed = replay_bag(stamped.joint_bag, scenario, params.settings_from(VALUES, scenario))
     assert replayed.inputs_used["surface/winch/velocity"] == 3001 and replayed.inputs_used["surface/hookload"] == 3001
     assert {"firing", "open"} <= {s.jar_state for s in replayed.samples}  # the jar fires: a demanding comparison
+    # the tool runs in ~176 ft and lands on the fish at the demo well's bottom.at_depth, held there from then on
+    landing = scenario.bottom.at_depth
+    assert landing is not None and replayed.samples[0].tool_md < landing - 50.0
+    held = [s for s in replayed.samples if s.tool_md >= landing - 1e-6]
+    assert held and all(abs(s.tool_md - landing) < 1e-6 for s in replayed.samples if s.stamp_ns >= held[0].stamp_ns)
     expected = {s.stamp_ns: s for s in replayed.samples}
     live_count = 0
     for spec, field in ((topics.DOWNHOLE_TENSION, "downhole_tension"), (topics.HOOKLOAD_PREDICTED, "hookload"),
-                        (topics.JAR_FORCE, "jar_force"), (topics.DOWNHOLE_TORQUE, "downhole_torque")):
+                        (topics.JAR_FORCE, "jar_force"), (topics.DOWNHOLE_TORQUE, "downhole_torque"),
+                        (topics.DOWNHOLE_MD, "tool_md")):
         live = {m.timestamp_ns: float(m.value.data) for m in stamped.recorded if m.topic == spec.bag_name}
         assert sorted(live) == sorted(expected)[:len(live)]
         live_count = len(live)

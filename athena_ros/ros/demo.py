@@ -4,12 +4,15 @@ Three processes in one ROS domain (localhost discovery, Fast DDS): ``--domain-id
 ``ROS_DOMAIN_ID`` when it is set (so the demo joins the domain a ROS user already works in, e.g. to
 watch it with their own tools), else a free one from ``domain_coordinator``:
 the ``athena_twin`` node (wall time, recording), ``athena play`` of
-``config/bags/demo_surface_motion/`` (60 s of wireline jarring: two
-pick-up / slack-off cycles), and this process, which subscribes to the
+``config/bags/demo_surface_motion/`` (90 s of a wireline job: ~176 ft run in
+at up to 300 ft/min, the tool landing on a fish at 8,221.8 ft and sticking there
+(``bottom.at_depth`` of the demo well), then two pick-up / slack-off cycles that fire
+and re-cock the jar), and this process, which subscribes to the
 node's outputs and ``/diagnostics`` and keeps one status line up to date
-(model time, downhole tension, downhole torque, jar state, real-time
+(model time, tool depth, downhole tension, downhole torque, jar state, real-time
 factor, lag, alarms).  When the bag has played, the node is stopped with
-SIGINT (it closes its bag), and a plot of the recorded run is written.
+SIGINT (it closes its bag), and a plot of the recorded run is written
+(tool depth, hook load, downhole tension, jar force and state, real-time factor).
 It prints the paths of the recorded bag and of the plot.
 """
 
@@ -43,6 +46,7 @@ STARTUP_TIMEOUT = 90.0
 #: Units of the status line and the plot (forces in kN, athena_ros.units.DISPLAY_UNITS; torque in N·m, SI).
 UNITS = UnitSystem.SI
 FORCE = DISPLAY_UNITS[UNITS][Quantity.FORCE]
+LENGTH = DISPLAY_UNITS[UNITS][Quantity.LENGTH]
 #: Milliseconds per second (the lag column), from pint.
 MS_PER_S = float(ureg.Quantity(1.0, "s").to("ms").magnitude)
 
@@ -101,7 +105,8 @@ class Monitor:
 
             return callback
 
-        for spec in (topics.DOWNHOLE_TENSION, topics.DOWNHOLE_TORQUE, topics.HOOKLOAD_PREDICTED, topics.JAR_STATUS):
+        for spec in (topics.DOWNHOLE_TENSION, topics.DOWNHOLE_TORQUE, topics.HOOKLOAD_PREDICTED, topics.JAR_STATUS,
+                     topics.DOWNHOLE_MD):
             msg_type = String if spec.msgtype == topics.STRING else Float64
             self.node.create_subscription(msg_type, spec.name, keep(spec.name), qos_profile(spec.qos))
         self.node.create_subscription(Float64MultiArray, topics.STRING_MD.name, self._on_md,
@@ -133,10 +138,12 @@ class Monitor:
         v, d = self.values, self.diagnostics
         tension = v.get(topics.DOWNHOLE_TENSION.name)
         torque = v.get(topics.DOWNHOLE_TORQUE.name)
+        depth = v.get(topics.DOWNHOLE_MD.name)
         rtf = d.get("real_time_factor", "-")
         lag = d.get("lag_p99_s")
         parts = [
             f"t {float(d.get('model_time_s', 0.0)):6.1f} s",
+            f"tool at {depth * LENGTH.factor:7.1f} {LENGTH.label}" if depth is not None else "tool at    -    ",
             f"downhole tension {tension * FORCE.factor:7.2f} {FORCE.label}" if tension is not None
             else "downhole tension    -   ",
             f"torque {torque:8.1f} N·m" if torque is not None else "torque    -    ",
@@ -161,7 +168,8 @@ def _status(text: str, tty: bool) -> None:
 
 
 def plot_recording(bag_path: Path, png: Path, *, title: str, units: UnitSystem = UNITS) -> Path:
-    """Plot a recorded twin run: hook load (predicted, measured), downhole tension, jar force, jar state, RTF.
+    """Plot a recorded twin run: tool depth, hook load (predicted, measured), downhole tension, jar force, jar
+    state, RTF.
 
     The bag is streamed (:func:`athena_ros.bag.iter_bag`); only the plotted scalars are kept."""
     import matplotlib
@@ -170,8 +178,9 @@ def plot_recording(bag_path: Path, png: Path, *, title: str, units: UnitSystem =
     import matplotlib.pyplot as plt
 
     force = DISPLAY_UNITS[units][Quantity.FORCE]
+    length = DISPLAY_UNITS[units][Quantity.LENGTH]
     scalar = {topics.HOOKLOAD_PREDICTED.bag_name, topics.HOOKLOAD_MEASURED.bag_name, topics.DOWNHOLE_TENSION.bag_name,
-              topics.JAR_FORCE.bag_name}
+              topics.JAR_FORCE.bag_name, topics.DOWNHOLE_MD.bag_name}
     series: dict[str, list[tuple[float, float]]] = {name: [] for name in scalar}
     states: list[tuple[float, str]] = []
     rtf: list[tuple[float, float]] = []
@@ -180,7 +189,8 @@ def plot_recording(bag_path: Path, png: Path, *, title: str, units: UnitSystem =
         t0 = m.timestamp_ns if t0 is None else t0
         at = (m.timestamp_ns - t0) / bags.NS
         if m.topic in scalar:
-            series[m.topic].append((at, float(bags.decode(m).data) * force.factor))
+            factor = length.factor if m.topic == topics.DOWNHOLE_MD.bag_name else force.factor
+            series[m.topic].append((at, float(bags.decode(m).data) * factor))
         elif m.topic == topics.JAR_STATUS.bag_name:
             states.append((at, str(bags.decode(m).data)))
         elif m.topic == topics.DIAGNOSTICS.bag_name:
@@ -195,29 +205,33 @@ def plot_recording(bag_path: Path, png: Path, *, title: str, units: UnitSystem =
         arr = np.array(series[name], dtype=float).reshape(-1, 2)
         return arr[:, 0], arr[:, 1]
 
-    fig, axes = plt.subplots(5, 1, figsize=(10, 12), sharex=True)
+    fig, axes = plt.subplots(6, 1, figsize=(10, 14), sharex=True)
+    t, y = xy(topics.DOWNHOLE_MD.bag_name)
+    axes[0].plot(t, y, lw=1.0)
+    axes[0].invert_yaxis()  # deeper is down
+    axes[0].set_ylabel(f"tool depth (MD), {length.label}")
     t, y = xy(topics.HOOKLOAD_PREDICTED.bag_name)
-    axes[0].plot(t, y, label="predicted", lw=1.0)
+    axes[1].plot(t, y, label="predicted", lw=1.0)
     tm, ym = xy(topics.HOOKLOAD_MEASURED.bag_name)
     if tm.size:
-        axes[0].plot(tm, ym, ".", ms=1.5, alpha=0.5, label="measured (bag)")
-    axes[0].legend(loc="best", fontsize=8)
-    axes[0].set_ylabel(f"hook load, {force.label}")
+        axes[1].plot(tm, ym, ".", ms=1.5, alpha=0.5, label="measured (bag)")
+    axes[1].legend(loc="best", fontsize=8)
+    axes[1].set_ylabel(f"hook load, {force.label}")
     t, y = xy(topics.DOWNHOLE_TENSION.bag_name)
-    axes[1].plot(t, y, lw=1.0)
-    axes[1].set_ylabel(f"downhole tension, {force.label}")
-    t, y = xy(topics.JAR_FORCE.bag_name)
     axes[2].plot(t, y, lw=1.0)
-    axes[2].set_ylabel(f"jar force, {force.label}")
+    axes[2].set_ylabel(f"downhole tension, {force.label}")
+    t, y = xy(topics.JAR_FORCE.bag_name)
+    axes[3].plot(t, y, lw=1.0)
+    axes[3].set_ylabel(f"jar force, {force.label}")
     names = ["none", "latched", "firing", "open", "closed"]
     if states:
-        axes[3].step([s[0] for s in states], [names.index(s[1]) if s[1] in names else 0 for s in states], where="post")
-    axes[3].set_yticks(range(len(names)), names)
-    axes[3].set_ylabel("jar")
+        axes[4].step([s[0] for s in states], [names.index(s[1]) if s[1] in names else 0 for s in states], where="post")
+    axes[4].set_yticks(range(len(names)), names)
+    axes[4].set_ylabel("jar")
     if rtf:
-        axes[4].plot([r[0] for r in rtf], [r[1] for r in rtf], "o-", ms=3)
-    axes[4].set_ylabel("real-time factor")
-    axes[4].set_xlabel("time since start of recording, s")
+        axes[5].plot([r[0] for r in rtf], [r[1] for r in rtf], "o-", ms=3)
+    axes[5].set_ylabel("real-time factor")
+    axes[5].set_xlabel("time since start of recording, s")
     for ax in axes:
         ax.grid(True, alpha=0.3)
     fig.suptitle(title)
@@ -302,7 +316,7 @@ def run_demo(out: Path, scenario: Path, bag: Path, rate: float, domain_id: int,
     if status != 0:
         raise AthenaError(f"the twin exited with status {status}; see {log_path}")
     recorded = _newest_bag(out, scenario.stem, before)
-    png = plot_recording(recorded, out / f"{recorded.name}.png", title="athena demo: live twin, wireline jarring")
+    png = plot_recording(recorded, out / f"{recorded.name}.png", title="athena demo: live twin, wireline run to a stuck fish and jarring")
     alarms = [a for a in monitor.alarms if a.startswith("ALARM")]
     print(f"athena demo: {len(alarms)} alarm lines" + (f", first: {alarms[0]}" if alarms else ""))
     return {"bag": recorded, "plot": png, "log": log_path}

@@ -1,5 +1,5 @@
-# Wireline jarring, one blow: the live twin's demo well and toolstring
-# (config/bags/demo_wireline_jarring.yaml) on 2,000 ft of cable instead of
+# Wireline jarring, one blow: the jarring well and toolstring of the live twin's benches
+# (config/bags/jarring_stuck_fish.yaml, the demo's before it ran in) on 2,000 ft of cable instead of
 # 8,000 ft, so the jar's up-release (1,200 lbf) is reached after ~2 s of pickup
 # instead of ~9 s.  The pickup ramps to 60 ft/min over 1 s (longer than the
 # cable's 0.35 s wave round trip, so the cable hardly rings and the firing time

@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 60000000000
+    nanoseconds: 90000000000
   starting_time:
     nanoseconds_since_epoch: 1704067200000000000
-  message_count: 6002
+  message_count: 9002
   topics_with_message_count:
   - topic_metadata:
       name: /surface/winch/velocity
@@ -28,7 +28,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a
-    message_count: 3001
+    message_count: 4501
   - topic_metadata:
       name: /surface/hookload
       type: std_msgs/msg/Float64
@@ -36,7 +36,7 @@ rosbag2_bagfile_information:
       offered_qos_profiles:
       - history: keep_last
         depth: 10
-        reliability: reliable
+        reliability: best_effort
         durability: volatile
         deadline:
           sec: 9223372036
@@ -50,7 +50,7 @@ rosbag2_bagfile_information:
           nsec: 854775807
         avoid_ros_namespace_conventions: false
       type_description_hash: RIHS01_705ba9c3d1a09df43737eb67095534de36fd426c0587779bda2bc51fe790182a
-    message_count: 3001
+    message_count: 4501
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -60,8 +60,8 @@ rosbag2_bagfile_information:
     starting_time:
       nanoseconds_since_epoch: 1704067200000000000
     duration:
-      nanoseconds: 60000000000
-    message_count: 6002
+      nanoseconds: 90000000000
+    message_count: 9002
   custom_data:
     scenario: config/bags/demo_wireline_jarring.yaml
     made_by: scripts/make_test_bags.py
