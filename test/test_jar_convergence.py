@@ -1,6 +1,6 @@
 """Jar impact on a stuck fish: event times are dt-robust, the impact peak needs a resolved impact mode.
 
-Case: ``config/scenarios/wireline_jarring.yaml`` (the demo's toolstring on
+Case: ``config/scenarios/wireline_jarring.yaml`` (the toolstring of config/bags/jarring_stuck_fish.yaml on
 2,000 ft of 0.464 in cable, vertical, no fluid): picked up at 60 ft/min, the jar
 (6 ft, 2.125 × 0.5 in steel, 12 in stroke) fires at its 1,200 lbf up-release,
 the hammer (everything above the jar element) travels the stroke freely and

@@ -519,7 +519,7 @@ def test_coalescing_keeps_a_depth_counter_re_anchor() -> None:
 
 
 def test_the_memory_bench_loop_keeps_every_buffer_at_a_few_entries() -> None:
-    """A short run of bench/bench_memory.py (12 s of model time of the jarring demo, the jar firing, an
+    """A short run of bench/bench_memory.py (12 s of model time of the jarring well, config/bags/jarring_stuck_fish.yaml, the jar firing, an
     implausible reading every 2 s (6 in all), collected every 4 ms as the node does): lengths only, no RSS."""
     import importlib.util
 
