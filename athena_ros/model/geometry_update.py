@@ -245,13 +245,9 @@ def _follow(md: FloatArray, st_md: FloatArray, st_t: FloatArray, st_b: FloatArra
         cuts[1] = cuts[0]
         owner[1] = 0
         n_pieces = 1
-    # The pieces: unit ĝ⊥ at the mid-point and the tangent turn Δt̂; each node's turn and share;
-    # ``offset`` = searchsorted(piece_node, i): the first piece at or after node i.
-    pieces = np.empty((n_pieces, 6))
+    # Each node's share (the sum of its pieces' lengths, in the pieces' order) and ``offset`` =
+    # searchsorted(piece_node, i): the first piece at or after node i; the nodes that own pieces.
     share_sum = np.zeros(n1)
-    turn = np.zeros(n1)
-    j = 0
-    t0x, t0y, t0z, j = _tangent(cuts[0], st_md, st_t, st_b, st_sb, j)
     node = 0
     owners = 0
     for p in range(n_pieces):
@@ -261,44 +257,48 @@ def _follow(md: FloatArray, st_md: FloatArray, st_t: FloatArray, st_b: FloatArra
             while node <= o:
                 offset[node] = p
                 node += 1
-        start, end = cuts[p], cuts[p + 1]
-        mx, my, mz, j = _tangent(0.5 * (start + end), st_md, st_t, st_b, st_sb, j)
-        t1x, t1y, t1z, j = _tangent(end, st_md, st_t, st_b, st_sb, j)
-        dx, dy, dz = t1x - t0x, t1y - t0y, t1z - t0z
-        pieces[p, 3], pieces[p, 4], pieces[p, 5] = dx, dy, dz
-        pieces[p, 0], pieces[p, 1], pieces[p, 2] = -mz * mx, -mz * my, 1.0 - mz * mz  # ĝ⊥, weighted below
-        chord = math.sqrt(dx * dx + dy * dy + dz * dz)
-        if chord > 0.0:
-            turn[o] += 2.0 * math.asin(min(chord / 2.0, 1.0))
-        share_sum[o] += end - start
-        t0x, t0y, t0z = t1x, t1y, t1z
+        share_sum[o] += cuts[p + 1] - cuts[p]
     while node < n1:
         offset[node] = n_pieces
         node += 1
-    # The weights a_p = W_i·(Δs_p/ΔL_i)·ĝ⊥ and the fast path's arrays: each node's first piece as
-    # rows (``slots``), the further ones as (node, a, Δt̂) rows (``extra``).
+    # The pieces: a_p = W_i·(Δs_p/ΔL_i)·ĝ⊥ (ĝ⊥ at the mid-point) and the tangent turn Δt̂; each node's
+    # turn; the same rows for the fast path: each node's first piece as rows (``slots``), the further
+    # ones as (node, a, Δt̂) rows (``extra``); ContactModel's a_p and Δt̂_p as contiguous arrays.
+    pieces = np.empty((n_pieces, 6))
     slots = np.zeros((6, n1))
     extra = np.empty((n_pieces - owners, 7))
     weight_normal = np.empty((n_pieces, 3))
     delta_tangent = np.empty((n_pieces, 3))
+    turn = np.zeros(n1)
     row = 0
+    j = 0
+    t0x, t0y, t0z, j = _tangent(cuts[0], st_md, st_t, st_b, st_sb, j)
     for p in range(n_pieces):
         o = owner[p]
+        start, end = cuts[p], cuts[p + 1]
+        mx, my, mz, j = _tangent(0.5 * (start + end), st_md, st_t, st_b, st_sb, j)
+        t1x, t1y, t1z, j = _tangent(end, st_md, st_t, st_b, st_sb, j)
+        dx, dy, dz = t1x - t0x, t1y - t0y, t1z - t0z
+        chord = math.sqrt(dx * dx + dy * dy + dz * dz)
+        if chord > 0.0:
+            turn[o] += 2.0 * math.asin(min(chord / 2.0, 1.0))
         total = share_sum[o]
-        fraction = (cuts[p + 1] - cuts[p]) / total if total > 0.0 else 1.0
+        fraction = (end - start) / total if total > 0.0 else 1.0
         a = weight[o] * fraction
-        for c in range(3):
-            pieces[p, c] = a * pieces[p, c]
-            weight_normal[p, c] = pieces[p, c]
-            delta_tangent[p, c] = pieces[p, 3 + c]
+        gx, gy, gz = a * (-mz * mx), a * (-mz * my), a * (1.0 - mz * mz)
+        pieces[p, 0], pieces[p, 1], pieces[p, 2] = gx, gy, gz
+        pieces[p, 3], pieces[p, 4], pieces[p, 5] = dx, dy, dz
+        weight_normal[p, 0], weight_normal[p, 1], weight_normal[p, 2] = gx, gy, gz
+        delta_tangent[p, 0], delta_tangent[p, 1], delta_tangent[p, 2] = dx, dy, dz
         if p == offset[o]:
-            for c in range(6):
-                slots[c, o] = pieces[p, c]
+            slots[0, o], slots[1, o], slots[2, o] = gx, gy, gz
+            slots[3, o], slots[4, o], slots[5, o] = dx, dy, dz
         else:
             extra[row, 0] = o
-            for c in range(6):
-                extra[row, 1 + c] = pieces[p, c]
+            extra[row, 1], extra[row, 2], extra[row, 3] = gx, gy, gz
+            extra[row, 4], extra[row, 5], extra[row, 6] = dx, dy, dz
             row += 1
+        t0x, t0y, t0z = t1x, t1y, t1z
     for i in range(n1):
         lo = md[0] if i == 0 else 0.5 * (md[i - 1] + md[i])
         hi = bottom if i == n1 - 1 else 0.5 * (md[i] + md[i + 1])
