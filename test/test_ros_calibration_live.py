@@ -237,9 +237,12 @@ def test_timing_finite_model_follows_the_bag_clock(run: dict[str, Any]) -> None:
             stamp = msg.header.stamp.sec * NS + msg.header.stamp.nanosec
             rows.append((stamp, found))
     assert len(rows) >= 5, run["log"][-3000:]
-    keys = ("real_time_factor", "lag_s", "lag_p99_s", "lag_max_s", "window_clock_s", "model_time_s")
+    keys = ("real_time_factor", "lag_p99_s", "lag_max_s", "window_clock_s", "model_time_s")
     for _, row in rows:
-        assert all(math.isfinite(float(row[k])) and float(row[k]) >= 0.0 for k in keys), row
+        for key in keys:
+            assert math.isfinite(float(row[key])) and float(row[key]) >= 0.0, (key, row)
+        # lag_s is taken against the clock less input_delay: −input_delay while the clock stands at the start
+        assert math.isfinite(float(row["lag_s"])) and float(row["lag_s"]) >= -INPUT_DELAY - 1e-9, row
     for stamp, row in rows:
         # the model is never ahead of the clock less input_delay (it takes each input at its stamp) ...
         clock = (stamp - run["start"]) / NS

@@ -816,6 +816,8 @@ class TwinNode(Node):
             self._forecast.close()
         if self._loop is not None:
             self._loop.stop()
+        if self.core.calibrator is not None:
+            self.core.calibrator.close()  # its worker process (twin/calibration.py)
         if self.view is not None:
             self.view.close()
         if self._recorder is not None and self.bag is not None and self.bag.is_open:

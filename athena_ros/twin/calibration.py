@@ -26,11 +26,24 @@ rotation carries little torque to separate gain from friction: its σ says so.
 The 1-σ is from the Jacobian and the residual variance, σ² = s²·(JᵀJ)⁻¹ with
 the sensor terms counted out of the degrees of freedom (athena_ros/calibrate.py).
 
-The refit runs in a background thread in the live node (the engine's numba
-kernel releases the GIL) and inline in ``athena replay`` (``background=False``:
-deterministic, the estimate lands at the model time the refit was started).
-One refit at a time; a refit still running when the next is due is not queued
-(the next one takes the newer window).
+The refit runs in the background in the live node and inline in ``athena
+replay`` (``background=False``: deterministic, the estimate lands at the model
+time the refit was started).  In the background, ``worker="process"`` (the
+default) runs it in one worker process at a lower CPU priority
+(:data:`WORKER_NICE`, as the forecast's worker: twin/forecast.py), started at
+the model's start and warmed up with a trial core's steps (its compiled kernels
+loaded before the first window is due; a refit due sooner waits behind it, in
+the pool's queue); the window's start state and inputs are
+pickled to it (~1 MB at 1,000 elements, in the pool's own feeder thread) and the
+estimate comes back.  A refit is mostly Python between short runs of the
+compiled step (the trial core's inputs, residuals and checks): as a thread of the
+node it holds the GIL for most of its time, and on a loaded 2-core machine it
+raised the live tick's p99 lag by several ms (docs/forecast.md "Forecast and live
+calibration together"); in its own niced process it shares neither the GIL nor
+the live loop's priority.  ``worker="thread"`` keeps it in a thread of this
+process.  One refit at a time; a refit still running when the next is due is
+not queued (the next one takes the newer window).  :meth:`LiveCalibrator.close`
+stops the worker (a refit still running is abandoned).
 
 Each estimate is published on ``friction/estimate`` (Float64MultiArray
 ``[μ, σ]`` per fitted factor; layout: dim 0 labelled with the factors' names,
@@ -49,6 +62,7 @@ trip) keeps it small.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import threading
@@ -79,6 +93,10 @@ MAX_EVALUATIONS = 20
 MAD_TO_SIGMA = 1.4826
 #: The sensor models of the live fit (``CalibrationSettings.sensor``; as athena calibrate's ``--sensor``).
 SENSORS = ("linear", "offset")
+#: Where a background refit runs (``LiveCalibrator.worker``, module docstring).
+WORKERS = ("process", "thread")
+#: CPU niceness of the refit's worker process (the live loop keeps its priority; as the forecast's worker).
+WORKER_NICE = 10
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -189,13 +207,22 @@ class LiveCalibrator:
     """The rolling friction estimate of one twin core (module docstring)."""
 
     def __init__(self, scenario: Scenario, settings: CalibrationSettings, *, make_core: CoreFactory,
-                 background: bool = True) -> None:
+                 background: bool = True, worker: str = "process") -> None:
         if scenario.friction is None or scenario.friction.dynamic <= 0:
             raise InputError("calibration_window > 0 needs a scenario with friction (friction.dynamic > 0)")
+        if worker not in WORKERS:
+            raise ValueError(f"LiveCalibrator: worker must be one of {', '.join(WORKERS)}, got {worker!r}")
         self.scenario = scenario
         self.settings = settings
+        #: False: refit inline (athena replay); True: in the background, in a ``worker`` process or thread.
         self.background = background
-        self._make_core = make_core
+        self.worker = worker
+        #: (scenario, engine) → trial core; pickled to the worker process (core.py gives a picklable one).
+        self.make_core = make_core
+        self._pool: Any = None  # multiprocessing Pool of one worker process, from the model's start
+        self._job: Any = None  # the AsyncResult of the refit running (or queued) there
+        self._warm: Any = None  # that of its warm-up (a refit due meanwhile is queued behind it)
+        self._closed = False
         self._checkpoints: deque[_Checkpoint] = deque()
         self._inputs: deque[tuple[int, Any, float]] = deque()
         self._next_checkpoint_ns: int | None = None
@@ -216,9 +243,13 @@ class LiveCalibrator:
     def after_advance(self, stamp_ns: int, engine: Engine, inputs: Sequence[tuple[Any, float]]) -> None:
         """The model is at ``stamp_ns``: take a checkpoint / start a refit when due (cheap otherwise)."""
         period = round(self.settings.period * NS)
+        if self._job is not None or self._warm is not None:
+            self._harvest()
         if self._next_checkpoint_ns is None:
             self._next_checkpoint_ns = stamp_ns
             self._next_refit_ns = stamp_ns + round(self.settings.window * NS)
+            if self.background and self.worker == "process":
+                self._start_pool()
         if stamp_ns >= self._next_checkpoint_ns:
             fork = getattr(engine, "fork", None)
             copy = fork() if fork is not None else _deepcopy(engine)
@@ -234,7 +265,8 @@ class LiveCalibrator:
 
     @property
     def busy(self) -> bool:
-        return self._thread is not None and self._thread.is_alive()
+        """A refit is running (or, in the worker process, finished and not yet taken by an advance)."""
+        return self._job is not None or (self._thread is not None and self._thread.is_alive())
 
     def poll(self) -> list[Estimate]:
         """Estimates finished since the last call."""
@@ -243,9 +275,19 @@ class LiveCalibrator:
         return out
 
     def wait(self, timeout: float | None = None) -> None:
-        """Wait for a running background refit (tests, shutdown)."""
+        """Wait for a running background refit (tests, shutdown); its estimate is taken at the next advance."""
+        if self._job is not None:
+            self._job.wait(timeout)
         if self._thread is not None:
             self._thread.join(timeout)
+
+    def close(self) -> None:
+        """Stop the worker process (a refit still running is abandoned; none is started after; idempotent)."""
+        self._closed = True
+        pool, self._pool, self._job, self._warm = self._pool, None, None, None
+        if pool is not None:
+            pool.terminate()
+            pool.join()
 
     def diagnostic(self) -> DiagnosticEntry:
         """``athena_twin: calibration``: the last estimate; WARN after a failed refit until the next estimate."""
@@ -289,19 +331,61 @@ class LiveCalibrator:
         while self._inputs and self._inputs[0][0] < first:
             self._inputs.popleft()
 
+    def _start_pool(self) -> None:
+        """The worker process (module docstring), warmed up at once: its first job."""
+        import multiprocessing
+
+        if self._closed or self._pool is not None:
+            return
+        self._pool = multiprocessing.get_context("spawn").Pool(1, initializer=_worker_setup)
+        self._warm = self._pool.apply_async(warm_up, (self.scenario, self.make_core))
+
     def _start(self, window: _Window) -> None:
         if not self.background:
             self._refit(window)
             return
+        if self.worker == "process":
+            self._start_pool()
+            if self._pool is None:  # closed
+                return
+            self._job = self._pool.apply_async(fit_window, (self.scenario, window, self.make_core),
+                                               {"sensor": self.settings.sensor})
+            return
         self._thread = threading.Thread(target=self._refit, args=(window,), name="athena-calibration", daemon=True)
         self._thread.start()
 
+    def _harvest(self) -> None:
+        """Take the worker process's finished jobs (in the thread that advances the model)."""
+        warm = self._warm
+        if warm is not None and warm.ready():
+            self._warm = None
+            try:
+                warm.get()
+            except Exception as err:
+                self._finish(None, f"warm-up: {type(err).__name__}: {err}")
+        job = self._job
+        if job is None or not job.ready():
+            return
+        self._job = None
+        try:
+            estimate = job.get()
+        except Exception as err:
+            self._finish(None, f"{type(err).__name__}: {err}")
+            return
+        self._finish(estimate)
+
     def _refit(self, window: _Window) -> None:
         try:
-            estimate = fit_window(self.scenario, window, self._make_core, sensor=self.settings.sensor)
+            estimate = fit_window(self.scenario, window, self.make_core, sensor=self.settings.sensor)
         except Exception as err:
+            self._finish(None, f"{type(err).__name__}: {err}")
+            return
+        self._finish(estimate)
+
+    def _finish(self, estimate: Estimate | None, problem: str = "") -> None:
+        if problem:
             self.failures += 1
-            self.last_problem = f"{type(err).__name__}: {err}"
+            self.last_problem = problem
             return
         if estimate is None:
             self.failures += 1
@@ -312,6 +396,27 @@ class LiveCalibrator:
             self.estimates += 1
             self.last = estimate
             self.last_problem = ""
+
+
+def _worker_setup() -> None:
+    """In the refit's worker process: a lower CPU priority, and Ctrl-C (sent to the whole process group)
+    left to the node, which stops the worker itself."""
+    import os
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    with contextlib.suppress(OSError):
+        os.nice(WORKER_NICE)
+
+
+def warm_up(scenario: Scenario, make_core: CoreFactory) -> None:
+    """First job of the worker process: a few steps of a trial core, so that the compiled kernels are loaded
+    (or compiled) before the first refit, not during it."""
+    from athena_ros.model.engine import Engine
+
+    core = make_core(scenario, Engine(scenario))
+    core.start(0)
+    core.advance_to(round(10 * scenario.solver.dt * NS), skip=False)
 
 
 def _deepcopy(engine: Engine) -> Engine:

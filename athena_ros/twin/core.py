@@ -82,6 +82,7 @@ from __future__ import annotations
 
 import dataclasses
 import enum
+import functools
 import math
 import time
 from collections import deque
@@ -473,7 +474,8 @@ class TwinCore:
         #: Live calibration (twin/calibration.py), None while calibration_window is 0.
         self.calibrator: LiveCalibrator | None = None
         if settings.calibration.enabled:
-            self.calibrator = LiveCalibrator(scenario, settings.calibration, make_core=self._trial_core)
+            self.calibrator = LiveCalibrator(scenario, settings.calibration,
+                                             make_core=functools.partial(trial_core, settings))
         self._estimates: deque[Estimate] = deque(maxlen=RECENT_EVENTS)
 
     # -- the run
@@ -519,6 +521,7 @@ class TwinCore:
         self.residuals.settings = settings.residuals
         if self.calibrator is not None:
             self.calibrator.settings = settings.calibration
+            self.calibrator.make_core = functools.partial(trial_core, settings)
 
     def _publish_interval(self, settings: TwinSettings) -> float:
         """Model time between samples: a whole number of steps (every ``publish_every``-th step)."""
@@ -995,11 +998,6 @@ class TwinCore:
             calibrator.scenario = self.scenario
             self._append_alarm_event(AlarmEvent(self.model_stamp_ns, "CALIBRATION", True, estimate.line(before)))
 
-    def _trial_core(self, scenario: Scenario, engine: Engine) -> TwinCore:
-        """A twin core on ``engine`` with these settings, without calibration (a live refit's trial run)."""
-        settings = dataclasses.replace(self.settings, calibration=CalibrationSettings(), max_pending=None)
-        return TwinCore(scenario, settings, engine_factory=lambda _scenario: engine)
-
     def pop_estimates(self) -> list[Estimate]:
         """Live calibration estimates (``friction/estimate``) since the last call."""
         out = list(self._estimates)
@@ -1360,6 +1358,13 @@ def element_breaking_load(engine: Engine) -> np.ndarray:
     """
     area = np.asarray(engine.mesh.element_property("area"), dtype=float)
     return np.maximum(area, MIN_STEEL_AREA) * YIELD_STRESS
+
+
+def trial_core(settings: TwinSettings, scenario: Scenario, engine: Engine) -> TwinCore:
+    """A twin core on ``engine`` with ``settings``, without calibration (a live refit's trial run; a module
+    function, so that ``functools.partial(trial_core, settings)`` pickles to the refit's worker process)."""
+    settings = dataclasses.replace(settings, calibration=CalibrationSettings(), max_pending=None)
+    return TwinCore(scenario, settings, engine_factory=lambda _scenario: engine)
 
 
 def window_stats(lags: Sequence[float]) -> dict[str, float]:
