@@ -1,6 +1,6 @@
 """Stamped inputs over real DDS: the live node fed ``surface/joint_states`` by ``athena play`` equals
-``athena replay`` of the same bag, on the 60 s demo (wireline jarring: two pick-up / slack-off cycles,
-the jar latching, firing and re-cocking).
+``athena replay`` of the same bag, on the 90 s demo (a wireline run: ~176 ft run in, the tool landing on
+the fish and sticking there, then two pick-up / slack-off cycles, the jar latching, firing and re-cocking).
 
 The JointState bag is made here from the committed demo bag (``config/bags/demo_surface_motion``,
 Float64 winch velocity and measured hook load at 50 Hz) by
@@ -106,7 +106,7 @@ def stamped(tmp_path_factory: pytest.TempPathFactory) -> Iterator[StampedRun]:
 
 
 def test_player_and_twin_ran(stamped: StampedRun) -> None:
-    assert stamped.count == 3001
+    assert stamped.count == 4501  # 90 s at 50 Hz and t = 0
     assert stamped.player_rc == 0, stamped.player_output
     assert f"athena play: {stamped.count} messages" in stamped.player_output
     assert stamped.twin_rc == 0, stamped.output
@@ -117,7 +117,7 @@ def test_live_node_fed_joint_states_equals_the_replay_on_the_demo_bag(stamped: S
     range, over the whole demo (the jar fires in it), profiles along the string included."""
     scenario = load_scenario(SCENARIO, live=True)
     replayed = replay_bag(stamped.joint_bag, scenario, params.settings_from(VALUES, scenario))
-    assert replayed.inputs_used["surface/winch/velocity"] == 3001 and replayed.inputs_used["surface/hookload"] == 3001
+    assert replayed.inputs_used["surface/winch/velocity"] == 4501 and replayed.inputs_used["surface/hookload"] == 4501
     assert {"firing", "open"} <= {s.jar_state for s in replayed.samples}  # the jar fires: a demanding comparison
     # the tool runs in ~176 ft and lands on the fish at the demo well's bottom.at_depth, held there from then on
     landing = scenario.bottom.at_depth
@@ -135,8 +135,8 @@ def test_live_node_fed_joint_states_equals_the_replay_on_the_demo_bag(stamped: S
         scale = max(abs(getattr(s, field)) for s in replayed.samples) or 1.0
         worst = max(abs(live[t] - getattr(expected[t], field)) for t in live)
         assert worst <= 1e-9 * scale, f"{spec.name}: live and replay differ by {worst:g} (scale {scale:g})"
-    # 60 s at 50 samples/s, less the last input_delay of clock time (and t = 0 counted)
-    assert live_count >= round((60.0 - params.BY_NAME["input_delay"].default) * 50)
+    # 90 s at 50 samples/s, less the last input_delay of clock time (and t = 0 counted)
+    assert live_count >= round((90.0 - params.BY_NAME["input_delay"].default) * 50)
     states = {m.timestamp_ns: m.value.data for m in stamped.recorded if m.topic == topics.JAR_STATUS.bag_name}
     assert all(states[t] == expected[t].jar_state for t in states)
     profiles = {m.timestamp_ns: np.asarray(m.value.data) for m in stamped.recorded
