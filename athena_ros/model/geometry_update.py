@@ -82,12 +82,14 @@ rows and ContactModel's contiguous piece arrays, each array allocated once, no P
 temporaries) and :func:`_install` (the node rows, piece offsets and the new reference
 of the test into the engine's state), then a new ``ContactModel`` from those arrays (no
 copies).  Measured on the bench's coupled stick-slip case (``athena bench`` ``rotating``,
-tripping at 60 ft/min, 1 ms steps; shared 2-core machine under load, docs/performance.md
-"Geometry follower"): at 1,000 elements of 10 ft (limit 6 cm, every ~200 steps) a
-refresh ~0.16 ms, ~0.8 µs per step amortised; at 10,000 elements of 1 ft (limit 6 cm
-with the floor instead of 6 mm, every ~200 steps instead of ~20) a refresh ~0.9 ms
-inside the stepping loop (~0.4 ms with warm caches) instead of ~2 ms, ~4.5 µs per step
-amortised instead of ~100.  The cost scales as ``refresh·v·dt/(fraction·max(h, floor))``:
+tripping at 60 ft/min, 1 ms steps, fast path; shared 2-core machine under load, best of the
+runs alternated with the old code, docs/moving-string.md "Geometry follower"): at 1,000
+elements of 10 ft (limit 6 cm, the rule unchanged, ~5 refreshes per 1,000 steps) a refresh
+~0.11-0.15 ms instead of ~0.27-0.39 ms, ~0.55-0.8 µs per step amortised instead of ~1.4-1.9;
+at 10,000 elements of 1 ft (limit 6 cm with the floor instead of 6 mm: 5 refreshes per
+1,000 steps instead of 47-51) a refresh ~0.9-1.0 ms inside the stepping loop (~0.4 ms with
+warm caches) instead of ~1.4-2.0 ms, ~4.3-5 µs per step amortised instead of ~67-100.
+The cost scales as ``refresh·v·dt/(fraction·max(h, floor))``:
 coarser meshes and slower trips cost less.
 
 **The hole bottom** (kernel.hole_bottom): the bottom node's displacement at which it
