@@ -66,6 +66,7 @@ import contextlib
 import dataclasses
 import math
 import threading
+import time
 from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -132,6 +133,8 @@ class Estimate(NamedTuple):
     sigmas: tuple[float, ...]
     readings: int
     evaluations: int
+    #: Wall time the refit took, s (where it ran: the worker process, the thread, or inline).
+    wall_s: float = 0.0
 
     @property
     def data(self) -> list[float]:
@@ -300,7 +303,8 @@ class LiveCalibrator:
             level = WARN if self.last_problem else OK
         else:
             values.update({"friction.dynamic": f"{last.values[0]:.6g}", "friction.dynamic_sigma": f"{last.sigmas[0]:.3g}",
-                           "last_estimate_s": f"{last.stamp_ns / NS:.6f}", "readings": str(last.readings)})
+                           "last_estimate_s": f"{last.stamp_ns / NS:.6f}", "readings": str(last.readings),
+                           "last_evaluations": str(last.evaluations), "last_refit_wall_s": f"{last.wall_s:.3f}"})
             message = f"friction.dynamic {last.values[0]:.4g} ± {last.sigmas[0]:.2g}"
             level = OK
         if self.last_problem:
@@ -456,6 +460,7 @@ def fit_window(scenario: Scenario, window: _Window, make_core: CoreFactory,
     from scipy.optimize import least_squares
 
     assert scenario.friction is not None
+    began = time.perf_counter()
     first = _predict(scenario, window, scenario.friction.dynamic, make_core)
     keys = {signal: [k for k in sorted(found) if k > window.compare_from_ns] for signal, found in first.items()}
     keys = {signal: stamps for signal, stamps in keys.items() if len(stamps) >= 5}
@@ -512,7 +517,8 @@ def fit_window(scenario: Scenario, window: _Window, make_core: CoreFactory,
     jtj = float((J.T @ J)[0, 0])
     sigma = math.sqrt(s2 / jtj) if jtj > 0 else math.inf
     return Estimate(stamp_ns=window.end_ns, window_start_ns=window.compare_from_ns, names=FACTORS,
-                    values=(float(theta[0]),), sigmas=(sigma,), readings=int(f.size), evaluations=evaluations)
+                    values=(float(theta[0]),), sigmas=(sigma,), readings=int(f.size), evaluations=evaluations,
+                    wall_s=time.perf_counter() - began)
 
 
 def applicable(estimate: Estimate) -> bool:
