@@ -1,0 +1,84 @@
+"""Where the live refit runs does not change it (twin/calibration.py: inline, a thread, a worker process).
+
+The refit of one window is a deterministic computation on a copy of the window's start state and its
+recorded inputs, so the estimate of the first full window (20 s into the bundled calibration trip,
+config/bags/calibration_trip/, started at μ_d = 0.15) is the same number, bit for bit, whether it runs
+inline (athena replay), in a thread or in the worker process (the live node's default), and in the
+background ones it lands at the window's end stamp all the same.  ``close`` stops the worker process.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+from pathlib import Path
+
+import pytest
+
+from athena_ros import bag as bags
+from athena_ros.run import NS
+from athena_ros.scenario import load_scenario
+from athena_ros.twin.calibration import CalibrationSettings, Estimate
+from athena_ros.twin.core import InputKind, TwinCore, TwinSettings
+
+ROOT = Path(__file__).resolve().parents[1]
+TRIP = ROOT / "config" / "bags" / "calibration_trip.yaml"
+BAG = ROOT / "config" / "bags" / "calibration_trip"
+KINDS = {"/surface/winch/velocity": InputKind.WINCH_VELOCITY, "/surface/top_drive/speed": InputKind.TOP_DRIVE_SPEED,
+         "/surface/hookload": InputKind.HOOKLOAD, "/surface/torque": InputKind.TORQUE}
+
+
+@pytest.fixture(scope="module")
+def start(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    path = tmp_path_factory.mktemp("worker") / "start.yaml"
+    path.write_text(TRIP.read_text(encoding="utf-8").replace("dynamic: 0.27", "dynamic: 0.15"), encoding="utf-8")
+    return path
+
+
+def _first_estimate(start: Path, where: str) -> tuple[Estimate, TwinCore]:
+    """Feed 25 s of the bag; the estimate of the window ending at 20 s, refitted ``where``."""
+    scenario = load_scenario(start)
+    core = TwinCore(scenario, TwinSettings(dt=scenario.solver.dt, calibration=CalibrationSettings(window=20.0,
+                                                                                                   period=10.0)))
+    calibrator = core.calibrator
+    assert calibrator is not None and calibrator.background and calibrator.worker == "process"  # the defaults
+    if where == "inline":
+        calibrator.background = False
+    elif where == "thread":
+        calibrator.worker = "thread"
+    messages = bags.read_bag(BAG)
+    t0 = messages[0].timestamp_ns
+    core.start(t0)
+    found: list[Estimate] = []
+    for m in messages:
+        if m.timestamp_ns > t0 + 25 * NS:
+            break
+        core.advance_to(m.timestamp_ns, skip=False)
+        core.receive(KINDS[m.topic], float(m.value.data), m.timestamp_ns)
+        found += core.pop_estimates()
+    calibrator.wait(timeout=600.0)
+    core.advance_to(t0 + 25 * NS + 5 * 10**6, skip=False)
+    found += core.pop_estimates()
+    assert len(found) == 1, (where, found, calibrator.last_problem)
+    assert found[0].stamp_ns == t0 + 20 * NS
+    assert calibrator.failures == 0, calibrator.last_problem
+    return found[0], core
+
+
+def test_inline_thread_and_process_refits_agree_bit_for_bit(start: Path) -> None:
+    inline, _ = _first_estimate(start, "inline")
+    thread, _ = _first_estimate(start, "thread")
+    before = {p.pid for p in multiprocessing.active_children()}
+    process, core = _first_estimate(start, "process")
+    assert 0.15 < inline.values[0] < 0.4 and inline.evaluations > 1 and inline.wall_s > 0
+    for other in (thread, process):
+        assert other.values == inline.values and other.sigmas == inline.sigmas
+        assert other.readings == inline.readings and other.evaluations == inline.evaluations
+    calibrator = core.calibrator
+    assert calibrator is not None
+    workers = [p for p in multiprocessing.active_children() if p.pid not in before and p.is_alive()]
+    assert workers, "the worker process runs until closed"
+    calibrator.close()
+    calibrator.close()  # idempotent
+    assert not any(p.is_alive() for p in workers)
+    status = {e.name: e for e in core.diagnostics(core.model_stamp_ns)}["athena_twin: calibration"]
+    assert status.values["running"] == "false" and status.values["last_evaluations"] == str(process.evaluations)
