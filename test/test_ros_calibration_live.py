@@ -19,12 +19,14 @@ is gated so that the test never depends on how fast the machine is:
 
 Forecasts are not gated after the first (one takes a few ms here; one still running when the next is
 due is skipped, on a machine that starves the worker): their count is checked within bounds from the
-rate.  Checked: every forecast topic once per forecast, never more often than once per period of model
-time, at least half of the periods served over the run (recorded stamps, the bag clock); ``friction/estimate`` once per ``calibration_period`` of model time from the first
-full window on, at 20, 30, 40, 50, 60 s, converging on 0.27 within 2 % and applied (``CALIBRATION``
-lines); the timing status stays finite, the model never runs ahead of its clock less ``input_delay``,
-never skips, and its model time ends exactly where the bag clock stopped (less ``input_delay``); the
-windows' real-time factor against the ROS clock (model time per clock time) adds up to 1.
+rate.  Checked: every forecast topic once per forecast, never more often than once per period of
+model time, at least half of the periods served over the run (recorded stamps, the bag clock);
+``friction/estimate`` once per ``calibration_period`` of model time from the first full window on,
+five of them (the windows ending at ~20, 30, 40, 50, 60 s), each within 2 % of 0.27 and applied
+(``CALIBRATION`` lines); the timing status stays finite, the model never runs ahead of its clock less
+``input_delay``, never skips, and its model time ends exactly where the bag clock stopped (less
+``input_delay``); the windows' real-time factor against the ROS clock (model time per clock time)
+adds up to 1.
 """
 
 from __future__ import annotations
@@ -61,7 +63,8 @@ MAX_LAG = 5.0  # s: the node's max_lag (overrun policy)
 LEAD = 2.0  # s: most clock ahead of the model the test lets it run (< MAX_LAG)
 CLOCK_STEP = 0.025  # s of /clock per publication (the bag's stamps are 50 ms apart)
 BAG_SPAN = 60.0  # s: the bag's length
-END = 61.0  # s past the bag's first stamp: where the clock stops
+END = 61.0  # s past the bag's first stamp: the clock stops here or, if the fifth estimate comes later, there
+REFITS = 5  # estimates expected: the windows ending at 20, 30, 40, 50, 60 s (each a tick's advance late at most)
 TIMING = "athena_twin: timing"
 CALIBRATION = "athena_twin: calibration"
 
@@ -129,15 +132,17 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, Any]]:
                 """A timing status taken at the stopped clock, the model at it less input_delay (in whole steps), and
                 the calibration status with all five estimates."""
                 last = timing()
-                if last is None or last[0] < end_ns or float(last[1]["lag_s"]) >= DT:
+                if last is None or last[0] < state["clock"] or float(last[1]["lag_s"]) >= DT:
                     return False
                 status = diagnostic_values(diagnostics[-1][1], CALIBRATION)
-                return status is not None and status["estimates"] == "5"
+                return status is not None and status["estimates"] == str(REFITS)
 
             def gate() -> int:
                 """How far the clock may run now (module docstring)."""
                 model = model_time()
-                limits = [end_ns]
+                # END, or while the fifth estimate is still to come, the estimate gate below (a refit starts at
+                # the first tick after it is due, so the due times drift by a tick's advance each)
+                limits = [max(end_ns, state["clock"])] if len(estimates) >= REFITS else []
                 limits.append(t0 + round(((model if model is not None else 0.0) + INPUT_DELAY + LEAD) * NS))
                 if not forecasts:  # the first (model time 0) waits for the worker's compile: none skipped meanwhile
                     limits.append(t0 + round((0.5 * PERIOD + INPUT_DELAY) * NS))
@@ -164,8 +169,8 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, Any]]:
 
             # the first forecast comes once the worker process has its compiled kernel
             peer.wait_until(lambda: len(forecasts) > 0, 300.0, "the first forecast", every=drive)
-            peer.wait_until(lambda: state["clock"] >= end_ns, 600.0, "the bag played", every=drive)
-            peer.wait_until(lambda: len(estimates) >= 5, 300.0, "five friction estimates", every=drive)
+            peer.wait_until(lambda: state["clock"] >= end_ns and len(estimates) >= REFITS, 900.0,
+                            "the bag played and five friction estimates", every=drive)
             try:
                 peer.wait_until(caught_up, 60.0, "the model at the stopped clock", every=drive)
             except AssertionError as err:
@@ -180,7 +185,8 @@ def run(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, Any]]:
         messages = bags.read_bag(found[0], topics=[s.bag_name for s in watched + (topics.STRING_MD,)])
         # model time 0 is the clock at the first tick that saw one (string/md is published then)
         start = next(m.timestamp_ns for m in messages if m.topic == topics.STRING_MD.bag_name)
-        yield {"t0": t0, "start": start, "received": received, "messages": messages, "log": twin.output()}
+        yield {"t0": t0, "start": start, "end": (state["clock"] - t0) / NS, "received": received,
+               "messages": messages, "log": twin.output()}
 
 
 def _stamps(run: dict[str, Any], spec: topics.TopicSpec) -> list[float]:
@@ -197,8 +203,8 @@ def test_forecast_topics_once_per_period_of_the_bag_clock(run: dict[str, Any]) -
     gaps = [b - a for a, b in zip(stamps[:-1], stamps[1:], strict=True)]
     # due one period of model time after the last was due, taken at the first tick after: never sooner
     assert all(g >= PERIOD - 1e-9 for g in gaps), gaps
-    # over the run (model time END − input_delay): at most one a period, at least half the periods
-    span = END - INPUT_DELAY
+    # over the run (model time: the clock's end less input_delay): at most one a period, at least half the periods
+    span = run["end"] - INPUT_DELAY
     assert 0.5 * span / PERIOD <= len(stamps) <= span / PERIOD + 1, (len(stamps), gaps)
     assert stamps[-1] <= span + 1e-6
     for _, msg in run["received"][topics.FORECAST_HOOKLOAD.name]:
@@ -209,10 +215,14 @@ def test_forecast_topics_once_per_period_of_the_bag_clock(run: dict[str, Any]) -
 
 def test_friction_estimate_once_per_refit_period_converging_on_the_bag(run: dict[str, Any]) -> None:
     stamps = _stamps(run, topics.FRICTION_ESTIMATE)
-    # one per calibration_period of model time from the first full window on: the bag's 20 ... 60 s
-    assert stamps == pytest.approx([20.0, 30.0, 40.0, 50.0, 60.0], abs=0.03), (stamps, run["log"][-3000:])
+    # one per calibration_period of model time from the first full window on (20 s), each started at the first
+    # tick after it was due (a tick advances the model at most LEAD here; ~a clock step when the machine keeps up)
+    assert len(stamps) == REFITS, (stamps, run["log"][-3000:])
+    assert WINDOW <= stamps[0] <= WINDOW + LEAD, stamps
+    gaps = [b - a for a, b in zip(stamps[:-1], stamps[1:], strict=True)]
+    assert all(REFIT - 1e-9 <= g <= REFIT + LEAD for g in gaps), stamps
     values = [list(msg.data) for _, msg in run["received"][topics.FRICTION_ESTIMATE.name]]
-    assert len(values) == 5
+    assert len(values) == REFITS
     for mu, sigma in values:
         assert math.isfinite(mu) and 0.0 < sigma < 0.01 * MU_D, values
     # from 0.15: the first full window already lands near the truth, and each later one is within 2 %
@@ -220,12 +230,12 @@ def test_friction_estimate_once_per_refit_period_converging_on_the_bag(run: dict
     assert all(abs(mu - MU_D) < 0.1 * abs(START_MU - MU_D) for mu, _ in values)
     applied = [m.value.data for m in run["messages"]
                if m.topic == topics.ALARMS.bag_name and m.value.data.startswith("ALARM CALIBRATION")]
-    assert len(applied) == 5, applied
+    assert len(applied) == REFITS, applied
     assert f"(was {START_MU:g};" in applied[0]
     # the last calibration status agrees with the last estimate
     status = [diagnostic_values(msg, CALIBRATION) for _, msg in run["received"][topics.DIAGNOSTICS.name]]
     last = [s for s in status if s is not None and "friction.dynamic" in s][-1]
-    assert last["estimates"] == "5" and last["failed_refits"] == "0", last
+    assert last["estimates"] == str(REFITS) and last["failed_refits"] == "0", last
     assert float(last["friction.dynamic"]) == pytest.approx(values[-1][0], rel=1e-5)
 
 
@@ -252,13 +262,14 @@ def test_timing_finite_model_follows_the_bag_clock(run: dict[str, Any]) -> None:
         assert row["overruns"] == "0" and float(row["skipped_time_s"]) == 0.0, row
     times = [float(row["model_time_s"]) for _, row in rows]
     assert times == sorted(times)
-    # the clock stopped at END: the model is where the clock less input_delay is, in whole steps from its start
+    # the clock stopped: the model is where the clock less input_delay is, in whole steps from its start
     started = (run["start"] - run["t0"]) / NS
     assert 0.0 <= started <= LEAD, started
-    assert times[-1] == pytest.approx(math.floor((END - INPUT_DELAY - started) / DT + 1e-6) * DT, abs=1e-6)
+    assert END <= run["end"] < END + 9.0
+    assert times[-1] == pytest.approx(math.floor((run["end"] - INPUT_DELAY - started) / DT + 1e-6) * DT, abs=1e-6)
     # the windows' real-time factor against the ROS clock, weighted by their clock time, adds up to the
     # model time over the clock time: 1 but for the lag at the two ends (≤ LEAD over ~60 s)
     clock_total = sum(float(row["window_clock_s"]) for _, row in rows)
     model_total = sum(float(row["real_time_factor"]) * float(row["window_clock_s"]) for _, row in rows)
-    assert clock_total > 0.9 * END
+    assert clock_total > 0.9 * run["end"]
     assert model_total / clock_total == pytest.approx(1.0, abs=(LEAD + 1.0) / END), (model_total, clock_total)
