@@ -17,8 +17,10 @@ from domain_coordinator import domain_id
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.rosbag2 import Reader
+from rosbags.rosbag2.errors import ReaderError
 
 from athena_ros import bag as bags
+from athena_ros.bag_repair import repair_bag
 from athena_ros.replay import replay_bag
 from athena_ros.ros.testing import RosPeer, TwinProcess, ros_environment
 from athena_ros.scenario import load_scenario
@@ -173,8 +175,15 @@ def test_killed_node_leaves_the_recording_readable_up_to_the_last_flush(tmp_path
     bag = _only_bag(tmp_path)
     scan = bags.scan_bag(bag)
     assert scan.problem is None  # the recorder ends the file validly at every commit (bag.py, BagWriter)
-    with Reader(bag) as reader:  # so rosbags reads it as is, as mcap's reader does
-        assert sum(1 for _ in reader.messages()) == len(scan.messages)
+    try:  # rosbags reads it as is unless a message came later than the reorder window
+        with Reader(bag) as reader:
+            assert sum(1 for _ in reader.messages()) == len(scan.messages)
+    except ReaderError as error:  # a starved node wrote one more than the window late (bag.py "Order"): mcap's
+        # reader and ours read it; rosbags after ``athena bag repair``, with every message
+        assert "not in timestamp order" in str(error)
+        report = repair_bag(bag, tmp_path / "repaired")
+        with Reader(report.output) as reader:
+            assert sum(1 for _ in reader.messages()) == len(scan.messages) == report.messages
     last = max(m.timestamp_ns for m in scan.messages) / bags.NS
     # lost: what waited for its commit, at most flush_interval (1 s) + reorder_window (1 s) of the node's own
     # clock before its last write (bag.py, BagWriter), plus the recorder thread's RECORD_PERIOD (0.05 s,
