@@ -82,3 +82,50 @@ def test_inline_thread_and_process_refits_agree_bit_for_bit(start: Path) -> None
     assert not any(p.is_alive() for p in workers)
     status = {e.name: e for e in core.diagnostics(core.model_stamp_ns)}["athena_twin: calibration"]
     assert status.values["running"] == "false" and status.values["last_evaluations"] == str(process.evaluations)
+
+
+def test_a_worker_that_dies_fails_its_refit_and_the_next_one_runs(start: Path) -> None:
+    """The worker process killed during the first refit (SIGKILL, as the out-of-memory killer would):
+    that refit is a failed one (named in the diagnostics), and the next window's refit runs in a new
+    worker and lands; calibration does not stay "running" for ever."""
+    import os
+    import signal
+
+    scenario = load_scenario(start)
+    core = TwinCore(scenario, TwinSettings(dt=scenario.solver.dt, calibration=CalibrationSettings(window=20.0,
+                                                                                                   period=10.0)))
+    calibrator = core.calibrator
+    assert calibrator is not None
+    messages = bags.read_bag(BAG)
+    t0 = messages[0].timestamp_ns
+    core.start(t0)
+    found: list[Estimate] = []
+    killed = False
+    for m in messages:
+        if m.timestamp_ns > t0 + 35 * NS:
+            break
+        core.advance_to(m.timestamp_ns, skip=False)
+        core.receive(KINDS[m.topic], float(m.value.data), m.timestamp_ns)
+        found += core.pop_estimates()
+        if not killed and m.timestamp_ns > t0 + 21 * NS:  # the first refit (window ending at 20 s) is out
+            assert calibrator.busy
+            pool = calibrator._pool
+            assert pool is not None
+            for process in list(pool._processes.values()):  # type: ignore[attr-defined]
+                os.kill(process.pid, signal.SIGKILL)
+            killed = True
+            calibrator.wait(timeout=60.0)
+            core.advance_to(m.timestamp_ns + 10**6, skip=False)  # the death is taken as the refit's failure
+            assert calibrator.failures == 1 and "worker process died" in calibrator.last_problem
+            assert not calibrator.busy
+        if m.timestamp_ns > t0 + 31 * NS and calibrator.busy:
+            calibrator.wait(timeout=600.0)  # the second refit (window ending at 30 s), in a new worker
+    core.advance_to(t0 + 35 * NS + 5 * 10**6, skip=False)
+    found += core.pop_estimates()
+    assert killed
+    assert [e.stamp_ns for e in found] == [t0 + 30 * NS], (found, calibrator.last_problem)
+    assert calibrator.failures == 1
+    assert 0.25 < found[0].values[0] < 0.3
+    calibrator.close()
+    status = {e.name: e for e in core.diagnostics(core.model_stamp_ns)}["athena_twin: calibration"]
+    assert status.values["running"] == "false" and status.values["failed_refits"] == "1"

@@ -43,7 +43,8 @@ calibration together"); in its own niced process it shares neither the GIL nor
 the live loop's priority.  ``worker="thread"`` keeps it in a thread of this
 process.  One refit at a time; a refit still running when the next is due is
 not queued (the next one takes the newer window).  :meth:`LiveCalibrator.close`
-stops the worker (a refit still running is abandoned).
+stops the worker (a refit still running is abandoned); a worker that dies (killed,
+out of memory) fails its refit, and the next one starts a new worker.
 
 Each estimate is published on ``friction/estimate`` (Float64MultiArray
 ``[μ, σ]`` per fitted factor; layout: dim 0 labelled with the factors' names,
@@ -69,6 +70,9 @@ import threading
 import time
 from collections import deque
 from collections.abc import Callable, Sequence
+from concurrent.futures import Future, ProcessPoolExecutor
+from concurrent.futures import wait as futures_wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, NamedTuple
 
@@ -98,6 +102,8 @@ SENSORS = ("linear", "offset")
 WORKERS = ("process", "thread")
 #: CPU niceness of the refit's worker process (the live loop keeps its priority; as the forecast's worker).
 WORKER_NICE = 10
+#: Seconds to wait for the worker process to end after it was told to stop (close).
+WORKER_STOP_S = 5.0
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -222,9 +228,9 @@ class LiveCalibrator:
         self.worker = worker
         #: (scenario, engine) → trial core; pickled to the worker process (core.py gives a picklable one).
         self.make_core = make_core
-        self._pool: Any = None  # multiprocessing Pool of one worker process, from the model's start
-        self._job: Any = None  # the AsyncResult of the refit running (or queued) there
-        self._warm: Any = None  # that of its warm-up (a refit due meanwhile is queued behind it)
+        self._pool: ProcessPoolExecutor | None = None  # one worker process, from the model's start
+        self._job: Future[Any] | None = None  # the refit running (or queued) there
+        self._warm: Future[Any] | None = None  # its warm-up (a refit due meanwhile is queued behind it)
         self._closed = False
         self._checkpoints: deque[_Checkpoint] = deque()
         self._inputs: deque[tuple[int, Any, float]] = deque()
@@ -280,17 +286,27 @@ class LiveCalibrator:
     def wait(self, timeout: float | None = None) -> None:
         """Wait for a running background refit (tests, shutdown); its estimate is taken at the next advance."""
         if self._job is not None:
-            self._job.wait(timeout)
+            futures_wait([self._job], timeout)
         if self._thread is not None:
             self._thread.join(timeout)
 
     def close(self) -> None:
         """Stop the worker process (a refit still running is abandoned; none is started after; idempotent)."""
         self._closed = True
+        self._stop_pool()
+
+    def _stop_pool(self) -> None:
+        """Shut the worker process down now: a refit (a minute at 1,000 elements) is not waited for.
+        ProcessPoolExecutor has no terminate before Python 3.14: its processes are stopped by hand."""
         pool, self._pool, self._job, self._warm = self._pool, None, None, None
-        if pool is not None:
-            pool.terminate()
-            pool.join()
+        if pool is None:
+            return
+        processes = list((getattr(pool, "_processes", None) or {}).values())
+        pool.shutdown(wait=False, cancel_futures=True)
+        for process in processes:
+            process.terminate()
+        for process in processes:
+            process.join(WORKER_STOP_S)
 
     def diagnostic(self) -> DiagnosticEntry:
         """``athena_twin: calibration``: the last estimate; WARN after a failed refit until the next estimate."""
@@ -341,38 +357,54 @@ class LiveCalibrator:
 
         if self._closed or self._pool is not None:
             return
-        self._pool = multiprocessing.get_context("spawn").Pool(1, initializer=_worker_setup)
-        self._warm = self._pool.apply_async(warm_up, (self.scenario, self.make_core))
+        self._pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"),
+                                         initializer=_worker_setup)
+        self._warm = self._pool.submit(warm_up, self.scenario, self.make_core)
 
     def _start(self, window: _Window) -> None:
         if not self.background:
             self._refit(window)
             return
         if self.worker == "process":
-            self._start_pool()
-            if self._pool is None:  # closed
-                return
-            self._job = self._pool.apply_async(fit_window, (self.scenario, window, self.make_core),
-                                               {"sensor": self.settings.sensor})
+            for _ in range(2):  # a pool whose worker died refuses work: a new one takes it
+                self._start_pool()
+                if self._pool is None:  # closed
+                    return
+                try:
+                    self._job = self._pool.submit(fit_window, self.scenario, window, self.make_core,
+                                                  sensor=self.settings.sensor)
+                    return
+                except BrokenProcessPool:
+                    self._stop_pool()
             return
         self._thread = threading.Thread(target=self._refit, args=(window,), name="athena-calibration", daemon=True)
         self._thread.start()
 
     def _harvest(self) -> None:
-        """Take the worker process's finished jobs (in the thread that advances the model)."""
+        """Take the worker process's finished jobs (in the thread that advances the model).
+
+        A worker process that died (killed, out of memory) fails its jobs with BrokenProcessPool: that
+        refit counts as failed and the next one starts a new worker, so calibration goes on.
+        """
         warm = self._warm
-        if warm is not None and warm.ready():
+        if warm is not None and warm.done():
             self._warm = None
-            try:
-                warm.get()
-            except Exception as err:
-                self._finish(None, f"warm-up: {type(err).__name__}: {err}")
+            error = None if warm.cancelled() else warm.exception()
+            if isinstance(error, BrokenProcessPool):
+                if self._job is None:  # else the refit queued behind it reports the death
+                    self._stop_pool()
+            elif error is not None:
+                self._finish(None, f"warm-up: {type(error).__name__}: {error}")
         job = self._job
-        if job is None or not job.ready():
+        if job is None or not job.done():
             return
         self._job = None
         try:
-            estimate = job.get()
+            estimate = job.result()
+        except BrokenProcessPool as err:
+            self._stop_pool()
+            self._finish(None, f"the calibration worker process died: {err}")
+            return
         except Exception as err:
             self._finish(None, f"{type(err).__name__}: {err}")
             return
