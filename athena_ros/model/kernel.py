@@ -298,7 +298,8 @@ S_TD_TAG_T = S_WKEY + 14  # the time of the last set-down
 # the geometry that follows the nodes (:func:`geometry_due`)
 P_GEO_LIMIT = S_WKEY + 12  # m: a refresh is due when a node moved further since the last one (NaN: never)
 S_GEO_DUE = S_WKEY + 13  # 1.0 after a step that left a refresh due
-SCALARS = S_WKEY + 15
+S_HC_INNER = S_WKEY + 15  # fast path: 1.0 when a hold term R_HC_A/R_HC_T is non-zero at an inner node (:func:`rhs_fast`)
+SCALARS = S_WKEY + 16
 
 # jar states (codes of elements.JarState)
 JAR_NONE, JAR_LATCHED, JAR_FIRING, JAR_OPEN, JAR_CLOSED = 0, 1, 2, 3, 4
@@ -1431,6 +1432,12 @@ def prepare_matrices(nodes: FloatArray, s: FloatArray, w: FloatArray, bit_dampin
         ft = nodes[R_FTO:R_FTO + FACTOR_ROWS]
         factorize(ft, tl, dt_, tu)
         s[S_MARGIN_T] = _margin(tl, dt_, tu)
+    inner = 0.0  # hold terms inside (stuck nodes, the jar's and accelerator's r0): rhs_fast reads R_HC_* then
+    hct = nodes[R_HC_T]
+    rotation = s[P_ROTATION] != 0.0
+    for i in range(1, last):
+        inner += 1.0 if hc[i] != 0.0 or (rotation and hct[i] != 0.0) else 0.0
+    s[S_HC_INNER] = inner
     friction_rows(nodes, s)
     s[S_DIRTY] = 0.0
 
@@ -1547,8 +1554,24 @@ def rhs_fast(nodes: FloatArray, index: IntArray, s: FloatArray, inline_history: 
     Stored times the factorisation's reciprocal pivots F_IB (``R·ib``, what the
     substitutions' first recurrence adds: :func:`substitute`), here where it vectorises.
     A two-step scheme (``simple``: c₃ = d₃ = 0, so α₃ = τ₃ = 0) skips u_{j−3}; each
-    variant is one loop over the rows it needs.
+    variant is one loop over the rows it needs.  While no node but the ends holds
+    (S_HC_INNER 0, :func:`prepare_matrices`) the hold rows are 0 inside and are not read
+    there: the inner rows ``1 … n−1`` leave the term out (adding 0 is exact) and the two
+    end rows are computed with it (:func:`_rhs_rows` over ranges).
     """
+    n1 = nodes.shape[1]
+    if s[S_HC_INNER] == 0.0 and n1 > 2:
+        _rhs_rows(nodes, index, s, inline_history, 1, n1 - 1, False)
+        _rhs_rows(nodes, index, s, inline_history, 0, 1, True)
+        _rhs_rows(nodes, index, s, inline_history, n1 - 1, n1, True)
+    else:
+        _rhs_rows(nodes, index, s, inline_history, 0, n1, True)
+
+
+@numba.njit(cache=True, nogil=True, **NO_NRT, fastmath=FAST_MATH)
+def _rhs_rows(nodes: FloatArray, index: IntArray, s: FloatArray, inline_history: bool, a: int, b: int,
+              holds: bool) -> None:
+    """:func:`rhs_fast` over the rows [a, b), with the hold rows R_HC_* (``holds``) or without (where they are 0)."""
     x1 = nodes[R_U + index[I_RING_U]]
     x2 = nodes[R_U + index[I_RING_U + 1]]
     x3 = nodes[R_U + index[I_RING_U + 2]]
@@ -1557,27 +1580,49 @@ def rhs_fast(nodes: FloatArray, index: IntArray, s: FloatArray, inline_history: 
     ia = nodes[R_FAX + F_IB]
     friction = s[P_FRICTION] != 0.0
     three = s[S_WKEY + 3] != 0.0 or s[S_WKEY + 7] != 0.0
-    n1 = x1.size
     if not inline_history:
         if friction:
-            for i in range(n1):
-                rhs[i] = (hist[i] + hc[i] - mu[i] * normal[i] * fa[i]) * ia[i]
-        else:
-            for i in range(n1):
+            if holds:
+                for i in range(a, b):
+                    rhs[i] = (hist[i] + hc[i] - mu[i] * normal[i] * fa[i]) * ia[i]
+            else:
+                for i in range(a, b):
+                    rhs[i] = (hist[i] - mu[i] * normal[i] * fa[i]) * ia[i]
+        elif holds:
+            for i in range(a, b):
                 rhs[i] = (hist[i] + hc[i]) * ia[i]
+        else:
+            for i in range(a, b):
+                rhs[i] = hist[i] * ia[i]
     elif three:
         if friction:
-            for i in range(n1):
-                rhs[i] = (g[i] - (a1[i] * x1[i] + a2[i] * x2[i] + a3[i] * x3[i]) + hc[i] - mu[i] * normal[i] * fa[i]) * ia[i]
-        else:
-            for i in range(n1):
+            if holds:
+                for i in range(a, b):
+                    rhs[i] = (g[i] - (a1[i] * x1[i] + a2[i] * x2[i] + a3[i] * x3[i]) + hc[i]
+                              - mu[i] * normal[i] * fa[i]) * ia[i]
+            else:
+                for i in range(a, b):
+                    rhs[i] = (g[i] - (a1[i] * x1[i] + a2[i] * x2[i] + a3[i] * x3[i])
+                              - mu[i] * normal[i] * fa[i]) * ia[i]
+        elif holds:
+            for i in range(a, b):
                 rhs[i] = (g[i] - (a1[i] * x1[i] + a2[i] * x2[i] + a3[i] * x3[i]) + hc[i]) * ia[i]
+        else:
+            for i in range(a, b):
+                rhs[i] = (g[i] - (a1[i] * x1[i] + a2[i] * x2[i] + a3[i] * x3[i])) * ia[i]
     elif friction:
-        for i in range(n1):
-            rhs[i] = (g[i] - (a1[i] * x1[i] + a2[i] * x2[i]) + hc[i] - mu[i] * normal[i] * fa[i]) * ia[i]
-    else:
-        for i in range(n1):
+        if holds:
+            for i in range(a, b):
+                rhs[i] = (g[i] - (a1[i] * x1[i] + a2[i] * x2[i]) + hc[i] - mu[i] * normal[i] * fa[i]) * ia[i]
+        else:
+            for i in range(a, b):
+                rhs[i] = (g[i] - (a1[i] * x1[i] + a2[i] * x2[i]) - mu[i] * normal[i] * fa[i]) * ia[i]
+    elif holds:
+        for i in range(a, b):
             rhs[i] = (g[i] - (a1[i] * x1[i] + a2[i] * x2[i]) + hc[i]) * ia[i]
+    else:
+        for i in range(a, b):
+            rhs[i] = (g[i] - (a1[i] * x1[i] + a2[i] * x2[i])) * ia[i]
     if s[P_ROTATION] == 0.0:
         return
     y1 = nodes[R_T + index[I_RING_T]]
@@ -1588,24 +1633,45 @@ def rhs_fast(nodes: FloatArray, index: IntArray, s: FloatArray, inline_history: 
     it = nodes[R_FTO + F_IB]
     if not inline_history:
         if friction:
-            for i in range(n1):
-                rr[i] = (hist_t[i] + hct[i] - mu[i] * normal[i] * ft[i]) * it[i]
-        else:
-            for i in range(n1):
+            if holds:
+                for i in range(a, b):
+                    rr[i] = (hist_t[i] + hct[i] - mu[i] * normal[i] * ft[i]) * it[i]
+            else:
+                for i in range(a, b):
+                    rr[i] = (hist_t[i] - mu[i] * normal[i] * ft[i]) * it[i]
+        elif holds:
+            for i in range(a, b):
                 rr[i] = (hist_t[i] + hct[i]) * it[i]
+        else:
+            for i in range(a, b):
+                rr[i] = hist_t[i] * it[i]
     elif three:
         if friction:
-            for i in range(n1):
-                rr[i] = (hct[i] - (t1[i] * y1[i] + t2[i] * y2[i] + t3[i] * y3[i]) - mu[i] * normal[i] * ft[i]) * it[i]
-        else:
-            for i in range(n1):
+            if holds:
+                for i in range(a, b):
+                    rr[i] = (hct[i] - (t1[i] * y1[i] + t2[i] * y2[i] + t3[i] * y3[i]) - mu[i] * normal[i] * ft[i]) * it[i]
+            else:
+                for i in range(a, b):
+                    rr[i] = (-(t1[i] * y1[i] + t2[i] * y2[i] + t3[i] * y3[i]) - mu[i] * normal[i] * ft[i]) * it[i]
+        elif holds:
+            for i in range(a, b):
                 rr[i] = (hct[i] - (t1[i] * y1[i] + t2[i] * y2[i] + t3[i] * y3[i])) * it[i]
+        else:
+            for i in range(a, b):
+                rr[i] = -(t1[i] * y1[i] + t2[i] * y2[i] + t3[i] * y3[i]) * it[i]
     elif friction:
-        for i in range(n1):
-            rr[i] = (hct[i] - (t1[i] * y1[i] + t2[i] * y2[i]) - mu[i] * normal[i] * ft[i]) * it[i]
-    else:
-        for i in range(n1):
+        if holds:
+            for i in range(a, b):
+                rr[i] = (hct[i] - (t1[i] * y1[i] + t2[i] * y2[i]) - mu[i] * normal[i] * ft[i]) * it[i]
+        else:
+            for i in range(a, b):
+                rr[i] = (-(t1[i] * y1[i] + t2[i] * y2[i]) - mu[i] * normal[i] * ft[i]) * it[i]
+    elif holds:
+        for i in range(a, b):
             rr[i] = (hct[i] - (t1[i] * y1[i] + t2[i] * y2[i])) * it[i]
+    else:
+        for i in range(a, b):
+            rr[i] = -(t1[i] * y1[i] + t2[i] * y2[i]) * it[i]
 
 
 @numba.njit(cache=True, nogil=True, **NO_NRT, fastmath=FAST_MATH)
@@ -1834,52 +1900,47 @@ def forces_fast(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatArr
     (``Δu·d_ax + Δθ·r·d_tan < 0``, Δ from the start of the step) and how many are
     within ``near`` of it (``v·d·dt < near``, m; :func:`iterate_fast`).  Counts, so
     that the loops vectorise; the reversal counts only with friction (``near`` ≥ 0).
+    Without friction nothing reads the counts (:func:`iterate_fast` converges on the
+    first iteration that changed no mode), so there is no node loop and moved is 0:
+    the finiteness check rides in the element loops, which read u and θ anyway.
     """
     k, tension = nodes[R_K_AX], nodes[R_TENSION]
     n = u.size - 1
-    check = 0.0
+    check = u[n] - u[n]
     moved = 0.0
     count = 0.0
     close = 0.0
     # Two loops: the element loop writes (tension, torque), the node loop only reads; fused, the
     # vectoriser cannot order the writes at e against the reads at e + 1 of the same buffer.
     for e in range(n):
+        check += u[e] - u[e]
         tension[e] = k[e] * (u[e + 1] - u[e])
     if rotation:
         kt, torque = nodes[R_K_TO], nodes[R_TORQUE]
+        check += theta[n] - theta[n]
         for e in range(n):
+            check += theta[e] - theta[e]
             torque[e] = kt[e] * (theta[e] - theta[e + 1])
         if near >= 0.0:
             stuck, d_ax, d_tan, normal, ra = (nodes[R_STUCK], nodes[R_DIR_AX], nodes[R_DIR_TAN], nodes[R_NORMAL],
                                               nodes[R_RA])
             floor = s[P_CONTACT_FLOOR]
             for i in range(n + 1):
-                check += (u[i] - u[i]) + (theta[i] - theta[i])
                 moved += (1.0 if abs(u[i] - u_prev[i]) >= tol else 0.0) \
                     + (1.0 if abs(theta[i] - th_prev[i]) >= tol else 0.0)
                 along = (u[i] - u1[i]) * d_ax[i] + (theta[i] - th1[i]) * ra[i] * d_tan[i]
                 candidate = (stuck[i] == 0.0) & (normal[i] > floor) & (abs(d_ax[i]) + abs(d_tan[i]) > 0) & (i > 0)
                 count += 1.0 if candidate & (along < 0.0) else 0.0
                 close += 1.0 if candidate & (along < near) else 0.0
-        else:
-            for i in range(n + 1):
-                check += (u[i] - u[i]) + (theta[i] - theta[i])
-                moved += (1.0 if abs(u[i] - u_prev[i]) >= tol else 0.0) \
-                    + (1.0 if abs(theta[i] - th_prev[i]) >= tol else 0.0)
     elif near >= 0.0:
         stuck, d_ax, d_tan, normal = nodes[R_STUCK], nodes[R_DIR_AX], nodes[R_DIR_TAN], nodes[R_NORMAL]
         floor = s[P_CONTACT_FLOOR]
         for i in range(n + 1):  # θ is θ_{j−1} (a copy): no tangential motion
-            check += u[i] - u[i]
             moved += 1.0 if abs(u[i] - u_prev[i]) >= tol else 0.0
             along = (u[i] - u1[i]) * d_ax[i]
             candidate = (stuck[i] == 0.0) & (normal[i] > floor) & (abs(d_ax[i]) + abs(d_tan[i]) > 0) & (i > 0)
             count += 1.0 if candidate & (along < 0.0) else 0.0
             close += 1.0 if candidate & (along < near) else 0.0
-    else:
-        for i in range(n + 1):
-            check += u[i] - u[i]
-            moved += 1.0 if abs(u[i] - u_prev[i]) >= tol else 0.0
     return check, moved, count, close
 
 
@@ -2132,7 +2193,10 @@ def step_fast(nodes: FloatArray, slots: FloatArray, extra: FloatArray, index: In
         s[S_DIRTY] = 1.0
     nodes[R_HV_T, last] = hv_t_last
     bottom_loads(nodes, s, u, theta, w[4], bit_damping)
-    geometry_due(nodes, s, u)
+    if s[P_GEO_LIMIT] < math.inf:
+        geometry_due(nodes, s, u)
+    else:  # no limit (NaN, or ∞ where nothing depends on the depth): never due, no pass over the nodes
+        s[S_GEO_DUE] = 0.0
     _commit(index, s, cur_u, cur_t, t, dt, surface_position)
     return 0
 
