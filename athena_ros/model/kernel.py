@@ -1894,7 +1894,7 @@ def forces_fast(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatArr
 
     ``r_e = k_e·(u_{e+1} − u_e)``, ``τ_e = k_r,e·(θ_e − θ_{e+1})`` (the jar and
     accelerator: :func:`element_tension_special`).  Returns (check, moved,
-    reversals, close): ``Σ(u − u) + Σ(θ − θ)`` (NaN if any is not finite); how
+    reversals, close): NaN if any u or θ is not finite, else 0; how
     many ``|u − u_prev| ≥ tol`` or ``|θ − θ_prev| ≥ tol`` (the convergence test);
     how many sliding nodes in contact would reverse within the step
     (``Δu·d_ax + Δθ·r·d_tan < 0``, Δ from the start of the step) and how many are
@@ -1906,20 +1906,22 @@ def forces_fast(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatArr
     """
     k, tension = nodes[R_K_AX], nodes[R_TENSION]
     n = u.size - 1
-    check = u[n] - u[n]
+    # Non-finite entries counted by a comparison (False for NaN): ``Σ(u − u)`` would be NaN too, but
+    # under ``reassoc`` LLVM cancels x − x to 0 in the loops (measured: a NaN at an inner node went unseen).
+    bad = 0.0 if abs(u[n]) < math.inf else 1.0
     moved = 0.0
     count = 0.0
     close = 0.0
     # Two loops: the element loop writes (tension, torque), the node loop only reads; fused, the
     # vectoriser cannot order the writes at e against the reads at e + 1 of the same buffer.
     for e in range(n):
-        check += u[e] - u[e]
+        bad += 0.0 if abs(u[e]) < math.inf else 1.0
         tension[e] = k[e] * (u[e + 1] - u[e])
     if rotation:
         kt, torque = nodes[R_K_TO], nodes[R_TORQUE]
-        check += theta[n] - theta[n]
+        bad += 0.0 if abs(theta[n]) < math.inf else 1.0
         for e in range(n):
-            check += theta[e] - theta[e]
+            bad += 0.0 if abs(theta[e]) < math.inf else 1.0
             torque[e] = kt[e] * (theta[e] - theta[e + 1])
         if near >= 0.0:
             stuck, d_ax, d_tan, normal, ra = (nodes[R_STUCK], nodes[R_DIR_AX], nodes[R_DIR_TAN], nodes[R_NORMAL],
@@ -1941,7 +1943,7 @@ def forces_fast(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatArr
             candidate = (stuck[i] == 0.0) & (normal[i] > floor) & (abs(d_ax[i]) + abs(d_tan[i]) > 0) & (i > 0)
             count += 1.0 if candidate & (along < 0.0) else 0.0
             close += 1.0 if candidate & (along < near) else 0.0
-    return check, moved, count, close
+    return (math.nan if bad > 0.0 else 0.0), moved, count, close
 
 
 @numba.njit(cache=True, nogil=True, **NO_NRT)
