@@ -68,7 +68,9 @@ sample by sample on smooth cases, statistics on stick-slip ones):
   (:func:`substitute`: one multiply-add per row, no divisions; a lone axial system
   is split in two blocks coupled by two spikes, :func:`factorize_split`, so that
   four recurrences run instead of two), the forces and the counts of the
-  convergence and reversal tests (:func:`forces_fast`);
+  convergence and reversal tests (:func:`forces_fast`; none without friction, where
+  nothing reads them); the hold rows are read only while some inner node holds
+  (``S_HC_INNER``), elsewhere they are 0;
 * the normal force is one branch-free pass over each node's first contact piece,
   its buckling and tool terms, plus a short list of further pieces (:func:`normal_fast`);
 * after the step one pass computes the new sliding directions, their friction
