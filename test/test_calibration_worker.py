@@ -10,6 +10,7 @@ background ones it lands at the window's end stamp all the same.  ``close`` stop
 from __future__ import annotations
 
 import multiprocessing
+from collections.abc import Callable
 from pathlib import Path
 
 import pytest
@@ -34,27 +35,41 @@ def start(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return path
 
 
+def _calibrating_core(start: Path) -> TwinCore:
+    """A twin core on the start scenario refitting a 20 s window every 10 s."""
+    scenario = load_scenario(start)
+    return TwinCore(scenario, TwinSettings(dt=scenario.solver.dt, calibration=CalibrationSettings(window=20.0,
+                                                                                                 period=10.0)))
+
+
+def _feed(core: TwinCore, until_s: float, each: Callable[[int], None] | None = None) -> tuple[int, list[Estimate]]:
+    """Start ``core`` at the bag's first stamp t0 and feed it the bag up to t0 + ``until_s``, calling
+    ``each(stamp)`` after each message; returns t0 and the estimates taken meanwhile."""
+    messages = bags.read_bag(BAG)
+    t0 = messages[0].timestamp_ns
+    core.start(t0)
+    found: list[Estimate] = []
+    for m in messages:
+        if m.timestamp_ns > t0 + until_s * NS:
+            break
+        core.advance_to(m.timestamp_ns, skip=False)
+        core.receive(KINDS[m.topic], float(m.value.data), m.timestamp_ns)
+        found += core.pop_estimates()
+        if each is not None:
+            each(m.timestamp_ns - t0)
+    return t0, found
+
+
 def _first_estimate(start: Path, where: str) -> tuple[Estimate, TwinCore]:
     """Feed 25 s of the bag; the estimate of the window ending at 20 s, refitted ``where``."""
-    scenario = load_scenario(start)
-    core = TwinCore(scenario, TwinSettings(dt=scenario.solver.dt, calibration=CalibrationSettings(window=20.0,
-                                                                                                   period=10.0)))
+    core = _calibrating_core(start)
     calibrator = core.calibrator
     assert calibrator is not None and calibrator.background and calibrator.worker == "process"  # the defaults
     if where == "inline":
         calibrator.background = False
     elif where == "thread":
         calibrator.worker = "thread"
-    messages = bags.read_bag(BAG)
-    t0 = messages[0].timestamp_ns
-    core.start(t0)
-    found: list[Estimate] = []
-    for m in messages:
-        if m.timestamp_ns > t0 + 25 * NS:
-            break
-        core.advance_to(m.timestamp_ns, skip=False)
-        core.receive(KINDS[m.topic], float(m.value.data), m.timestamp_ns)
-        found += core.pop_estimates()
+    t0, found = _feed(core, 25.0)
     calibrator.wait(timeout=600.0)
     core.advance_to(t0 + 25 * NS + 5 * 10**6, skip=False)
     found += core.pop_estimates()
@@ -91,35 +106,29 @@ def test_a_worker_that_dies_fails_its_refit_and_the_next_one_runs(start: Path) -
     import os
     import signal
 
-    scenario = load_scenario(start)
-    core = TwinCore(scenario, TwinSettings(dt=scenario.solver.dt, calibration=CalibrationSettings(window=20.0,
-                                                                                                   period=10.0)))
+    core = _calibrating_core(start)
     calibrator = core.calibrator
     assert calibrator is not None
-    messages = bags.read_bag(BAG)
-    t0 = messages[0].timestamp_ns
-    core.start(t0)
-    found: list[Estimate] = []
     killed = False
-    for m in messages:
-        if m.timestamp_ns > t0 + 35 * NS:
-            break
-        core.advance_to(m.timestamp_ns, skip=False)
-        core.receive(KINDS[m.topic], float(m.value.data), m.timestamp_ns)
-        found += core.pop_estimates()
-        if not killed and m.timestamp_ns > t0 + 21 * NS:  # the first refit (window ending at 20 s) is out
+
+    def kill_during_the_first_refit(since_ns: int) -> None:
+        nonlocal killed
+        if not killed and since_ns > 21 * NS:  # the first refit (window ending at 20 s) is out
             assert calibrator.busy
             pool = calibrator._pool
             assert pool is not None
             for process in list(pool._processes.values()):  # type: ignore[attr-defined]
+                assert process.pid is not None
                 os.kill(process.pid, signal.SIGKILL)
             killed = True
             calibrator.wait(timeout=60.0)
-            core.advance_to(m.timestamp_ns + 10**6, skip=False)  # the death is taken as the refit's failure
+            core.advance_to(core.model_stamp_ns + 10**6, skip=False)  # the death is taken as the refit's failure
             assert calibrator.failures == 1 and "worker process died" in calibrator.last_problem
             assert not calibrator.busy
-        if m.timestamp_ns > t0 + 31 * NS and calibrator.busy:
+        if since_ns > 31 * NS and calibrator.busy:
             calibrator.wait(timeout=600.0)  # the second refit (window ending at 30 s), in a new worker
+
+    t0, found = _feed(core, 35.0, kill_during_the_first_refit)
     core.advance_to(t0 + 35 * NS + 5 * 10**6, skip=False)
     found += core.pop_estimates()
     assert killed
