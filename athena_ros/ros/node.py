@@ -597,8 +597,6 @@ class TwinNode(Node):
             self._publish(topics.BY_NAME[residual.topic], Float64(data=residual.value), residual.stamp_ns)
         for estimate in self.core.pop_estimates():  # live calibration (twin/calibration.py)
             self._publish(topics.FRICTION_ESTIMATE, estimate_array(estimate), estimate.stamp_ns)
-        for estimate in self.core.pop_estimates():  # live calibration (twin/calibration.py)
-            self._publish(topics.FRICTION_ESTIMATE, estimate_array(estimate), estimate.stamp_ns)
         if self._view_md and self.view is not None:
             self._view_md = False
             self.view.log(self._resolved[topics.STRING_MD.name], serialize_message(float_array(self.core.node_md)),
