@@ -53,6 +53,7 @@ from pathlib import Path
 import numpy as np
 
 from athena_ros.model import kernel, si
+from athena_ros.model.commands import command_arrays
 from athena_ros.model.config import (
     FrictionSpec,
     InitialState,
@@ -131,13 +132,6 @@ _CABLE_EA = 1.0 / (0.770 / (1000 * si.POUND_FORCE * 1000))
 _PICKUP_SPEED = 300 * si.FOOT / si.MINUTE
 
 
-def command_arrays(command: SurfaceCommand, steps: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``command`` held for ``steps`` steps, as ``Engine.advance``'s (position, velocity, rotary) arrays."""
-    def given(value: float | None) -> np.ndarray:
-        return np.full(steps, math.nan if value is None else float(value))
-    return given(command.position), given(command.velocity), np.full(steps, command.rotary_speed or 0.0)
-
-
 def measure(case: str, elements: int, steps: int, *, repeats: int = 3, fast: bool = False) -> dict[str, float]:
     """Best of ``repeats`` timings of ``steps`` engine steps (after a warm-up), one core.
 
@@ -149,7 +143,7 @@ def measure(case: str, elements: int, steps: int, *, repeats: int = 3, fast: boo
     engine = Engine(scenario, fast_arithmetic=fast)
     single = Engine(scenario, fast_arithmetic=fast)
     dt = scenario.solver.dt
-    position, velocity, rotary = command_arrays(command, steps)
+    position, velocity, rotary = command_arrays([command] * steps)
     record = np.empty((steps, kernel.REC_COLUMNS))
     for e in (engine, single):  # JIT warm-up and start transient
         for _ in range(5):

@@ -27,8 +27,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from athena_ros.bench import command_arrays  # noqa: E402
 from athena_ros.model import si  # noqa: E402
+from athena_ros.model.commands import command_arrays  # noqa: E402
 from athena_ros.model.engine import Engine, SurfaceCommand  # noqa: E402
 from athena_ros.scenario import load_scenario  # noqa: E402
 from athena_ros.twin.forecast import Forecaster, LoadLimits, downhole_node_of, fixed_steps  # noqa: E402
@@ -67,7 +67,7 @@ def main(argv: list[str] | None = None) -> int:
         result = forecaster.run(fork, start_time=engine.time, command=command)
         walls.append(time.perf_counter() - begin)
         bare = engine.fork()
-        position, velocity, rotary = command_arrays(command, len(fixed_steps(engine.time, args.dt, args.horizon)))
+        position, velocity, rotary = command_arrays([command] * len(fixed_steps(engine.time, args.dt, args.horizon)))
         begin = time.perf_counter()
         done = 0
         while done < position.size:  # the same steps, no watch and no series: the engine's share

@@ -21,9 +21,10 @@ import math
 import numpy as np
 import pytest
 
-from athena_ros.bench import CASES, command_arrays
+from athena_ros.bench import CASES
 from athena_ros.errors import PulledOutError
 from athena_ros.model import kernel, si
+from athena_ros.model.commands import command_arrays
 from athena_ros.model.config import Scenario, Section, SectionKind, SolverSpec, WellShape, WellSpec
 from athena_ros.model.engine import Engine, SurfaceCommand
 
@@ -61,7 +62,7 @@ def test_advance_is_step_bit_for_bit(case: str, elements: int, steps: int, fast:
         hook.append(stepped.hookload)
         iterations.append(stepped.iterations)
     record = np.full((steps, kernel.REC_COLUMNS), np.nan)
-    _advance_all(advanced, dt, *command_arrays(command, steps), record)
+    _advance_all(advanced, dt, *command_arrays([command] * steps), record)
     _same_state(stepped, advanced)
     assert np.array_equal(record[:, kernel.REC_HOOK], hook)
     assert np.array_equal(record[:, kernel.REC_ITER], iterations)
@@ -113,7 +114,7 @@ def test_pull_out_raises_at_the_same_step_with_the_steps_done() -> None:
     total = 0
     with pytest.raises(PulledOutError, match="pulled out of the hole") as by_advance:
         while total < steps:
-            position, velocity, rotary = command_arrays(command, steps - total)
+            position, velocity, rotary = command_arrays([command] * (steps - total))
             total += advanced.advance(dt, position, velocity, rotary)
     total += advanced.advanced
     assert 0 < done < steps
@@ -136,7 +137,7 @@ def test_the_watch_is_the_forecasts_check() -> None:
     record = np.empty((steps, kernel.REC_COLUMNS))
     done = 0
     while done < steps:
-        position, velocity, rotary = command_arrays(command, steps - done)
+        position, velocity, rotary = command_arrays([command] * (steps - done))
         done += engine.advance(scenario.solver.dt, position, velocity, rotary, record=record[done:],
                                watch=(watch_i, watch_f))
     tension = np.asarray(engine.element_tension)

@@ -7,7 +7,12 @@ both.
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
 from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -32,3 +37,13 @@ class Event:
     time: float
     kind: str
     detail: str
+
+
+def command_arrays(commands: Sequence[SurfaceCommand]) -> tuple[NDArray[np.float64], NDArray[np.float64],
+                                                                NDArray[np.float64]]:
+    """``Engine.advance``'s per-step (position, velocity, rotary) arrays from one command per step:
+    a field not given is NaN, a rotary speed not given is 0 (the surface held in rotation)."""
+    position = np.array([math.nan if c.position is None else c.position for c in commands], dtype=float)
+    velocity = np.array([math.nan if c.velocity is None else c.velocity for c in commands], dtype=float)
+    rotary = np.array([c.rotary_speed or 0.0 for c in commands], dtype=float)
+    return position, velocity, rotary

@@ -50,6 +50,7 @@ import numpy as np
 
 from athena_ros.errors import ConvergenceError
 from athena_ros.model import kernel
+from athena_ros.model.commands import command_arrays
 from athena_ros.model.config import Scenario, SectionKind
 from athena_ros.model.engine import Engine, Event, SurfaceCommand
 from athena_ros.twin import topics
@@ -237,15 +238,6 @@ class _Watch:
 CHUNK_STEPS = 4096
 
 
-def _command_arrays(command: SurfaceCommand | CommandAt, times: np.ndarray) -> tuple[np.ndarray, ...]:
-    """``Engine.advance``'s (position, velocity, rotary) for steps ending at ``times``."""
-    commands = [command] * times.size if isinstance(command, SurfaceCommand) else [command(t) for t in times]
-    position = np.array([math.nan if c.position is None else c.position for c in commands], dtype=float)
-    velocity = np.array([math.nan if c.velocity is None else c.velocity for c in commands], dtype=float)
-    rotary = np.array([c.rotary_speed or 0.0 for c in commands], dtype=float)
-    return position, velocity, rotary
-
-
 def project(
     engine: Engine,
     *,
@@ -299,8 +291,9 @@ def project(
             j += 1
         ends = schedule[i:j, 0]
         record = np.zeros((j - i, kernel.REC_COLUMNS))
+        commands = [command] * ends.size if isinstance(command, SurfaceCommand) else [command(t) for t in ends]
         try:
-            n = engine.advance(dt, *_command_arrays(command, ends), record=record, watch=w.arrays)
+            n = engine.advance(dt, *command_arrays(commands), record=record, watch=w.arrays)
         except ConvergenceError as err:
             n, error = engine.advanced - 1, str(err)  # the diverged step is not part of the forecast
         if n <= 0:
