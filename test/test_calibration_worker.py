@@ -10,6 +10,7 @@ background ones it lands at the window's end stamp all the same.  ``close`` stop
 from __future__ import annotations
 
 import multiprocessing
+import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -24,6 +25,8 @@ from athena_ros.twin.core import InputKind, TwinCore, TwinSettings
 ROOT = Path(__file__).resolve().parents[1]
 TRIP = ROOT / "config" / "bags" / "calibration_trip.yaml"
 BAG = ROOT / "config" / "bags" / "calibration_trip"
+#: Seconds the closed worker process may take to be seen ended (calibration.WORKER_STOP_S is 5).
+STOP_WITHIN_S = 15.0
 KINDS = {"/surface/winch/velocity": InputKind.WINCH_VELOCITY, "/surface/top_drive/speed": InputKind.TOP_DRIVE_SPEED,
          "/surface/hookload": InputKind.HOOKLOAD, "/surface/torque": InputKind.TORQUE}
 
@@ -94,6 +97,11 @@ def test_inline_thread_and_process_refits_agree_bit_for_bit(start: Path) -> None
     assert workers, "the worker process runs until closed"
     calibrator.close()
     calibrator.close()  # idempotent
+    # The executor's own thread reaps the worker too: is_alive() may read True for a moment after the
+    # process ended (its waitpid raced ours), so wait for it to read False, within a bound.
+    deadline = time.monotonic() + STOP_WITHIN_S
+    while any(p.is_alive() for p in workers) and time.monotonic() < deadline:
+        time.sleep(0.05)
     assert not any(p.is_alive() for p in workers)
     status = {e.name: e for e in core.diagnostics(core.model_stamp_ns)}["athena_twin: calibration"]
     assert status.values["running"] == "false" and status.values["last_evaluations"] == str(process.evaluations)

@@ -307,6 +307,9 @@ class LiveCalibrator:
             process.terminate()
         for process in processes:
             process.join(WORKER_STOP_S)
+            if process.is_alive():  # SIGTERM not acted on in time (a niced process on a loaded machine)
+                process.kill()
+                process.join(WORKER_STOP_S)
 
     def diagnostic(self) -> DiagnosticEntry:
         """``athena_twin: calibration``: the last estimate; WARN after a failed refit until the next estimate."""
