@@ -35,7 +35,8 @@ from typing import NamedTuple
 import numpy as np
 
 import athena_ros.depth as depth
-from athena_ros.errors import ConvergenceError
+from athena_ros.errors import ConvergenceError, PulledOutError
+from athena_ros.model import kernel
 from athena_ros.model.engine import Engine, Event, Snapshot, SurfaceCommand
 
 #: Nanoseconds per second (stamps are integer ns of the ROS clock).
@@ -188,6 +189,9 @@ class Run:
         #: A named downhole probe follows its node (``Engine.probe_nodes``, kept current).
         self._downhole_probe = downhole_probe or None
         self._snapshot: Snapshot | None = None
+        #: Steps the last :meth:`advance` took, and the pull-out it refused (None: none).
+        self.advanced = 0
+        self.refused: PulledOutError | None = None
 
     @property
     def downhole_node(self) -> int:
@@ -232,6 +236,56 @@ class Run:
         iterations, converged = _convergence(self.engine)
         stats.add(iterations, converged)
         return StepResult(self.time, iterations, converged, self._drain(), due)
+
+    def advance(self, dt: float, position: np.ndarray, velocity: np.ndarray, rotary: np.ndarray,
+                record: np.ndarray, *, screen: tuple[np.ndarray, np.ndarray] | None = None) -> StepResult | None:
+        """Up to ``len(position)`` steps of ``dt`` in compiled runs (``Engine.advance``: each step exactly
+        :meth:`step`'s), stopping after the first step with an output due; None when no step was taken.
+
+        The k-th step runs under ``position[k]``, ``velocity[k]``, ``rotary[k]`` (SurfaceCommand fields,
+        NaN: not given; rotary 0: held) and ends at model time ``(steps + k + 1)·dt`` (a fixed-step run:
+        the twin's clock).  ``record`` (``(len(position), kernel.REC_COLUMNS)``) receives each step's
+        hook load, iterations, convergence and, with ``screen``, the twin's load screen; the engine
+        stops after a step the screen flags or that did not converge, after a split or merge, and
+        before a step that would pull the string out: that step is not taken and its
+        :class:`PulledOutError` is left in :attr:`refused` for the caller (the engine has recorded its
+        ``pulled_out`` event; the twin holds the surface, ``simulate`` ends).  :attr:`advanced` is the
+        number of steps taken.  The result is that of the last step, with the
+        events of all of them (in order) and ``due`` for it (no earlier one was due); a step that
+        diverged is the last, with its ``error``, as :meth:`step` returns it.
+        """
+        stats = self.statistics
+        steps, slack = stats.steps, CADENCE_TOLERANCE * dt
+        due_at = self.cadence.next_time - slack
+        m = len(position)
+        for k in range(m):  # the output cadence: stop at the first step with an output due
+            if (steps + k + 1) * dt >= due_at:
+                m = k + 1
+                break
+        wall = wallclock.perf_counter()
+        error: ConvergenceError | None = None
+        self.refused = None
+        try:
+            self.engine.advance(dt, position[:m], velocity[:m], rotary[:m], record=record[:m], screen=screen)
+        except ConvergenceError as err:
+            error = err
+        except PulledOutError as err:
+            self.refused = err
+        done = self.advanced = int(self.engine.advanced)
+        stats.step_wall_time += wallclock.perf_counter() - wall
+        if done == 0:
+            return None
+        stats.steps += done
+        self.time = (steps + done) * dt
+        self._snapshot = None
+        due = self.cadence.due(self.time, dt)
+        counted = done - 1 if error is not None else done
+        for k in range(counted):
+            stats.add(int(record[k, kernel.REC_ITER]), bool(record[k, kernel.REC_CONV]))
+        if error is not None:
+            return StepResult(self.time, 0, False, self._drain(), due, error)
+        last = record[done - 1]
+        return StepResult(self.time, int(last[kernel.REC_ITER]), bool(last[kernel.REC_CONV]), self._drain(), due)
 
     def sample(self, *, stamp_ns: int = 0, model_time: float | None = None) -> Sample:
         """The :class:`Sample` of the current state (``stamp_ns``: its ROS time; offline, sim time)."""

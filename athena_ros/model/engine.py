@@ -1079,7 +1079,8 @@ class Engine:
             )
 
     def advance(self, dt: float, position: FloatArray, velocity: FloatArray, rotary: FloatArray, *,
-                record: FloatArray | None = None, watch: tuple[IntArray, FloatArray] | None = None) -> int:
+                record: FloatArray | None = None, watch: tuple[IntArray, FloatArray] | None = None,
+                screen: tuple[IntArray, FloatArray] | None = None) -> int:
         """Up to ``len(position)`` steps of ``dt``, the k-th under (``position[k]``, ``velocity[k]``,
         ``rotary[k]``) as :class:`SurfaceCommand` fields (NaN: not given), in compiled runs of steps.
 
@@ -1092,10 +1093,12 @@ class Engine:
         ``rotary`` is finite (0: the surface held in rotation, as ``rotary_speed=None``).
         ``record`` (``(len(position), kernel.REC_COLUMNS)``, optional) receives each step's hook load,
         bottom force, iterations and convergence and, with ``watch`` (kernel.watch_loads' integer and float
-        arrays), its downhole tension and load-limit flags.  Returns the steps done: all of them, or
-        fewer when the topology changed (a split or merge: per-node arrays a caller holds, such as a
-        watch, are stale; call again for the rest).  Raises as :meth:`step` (ConvergenceError,
-        PulledOutError) with :attr:`advanced` = the steps done before.
+        arrays), its downhole tension and load-limit flags; with ``screen`` (kernel.screen_step's arrays,
+        the live twin's load screen) its screen bits and load ratio.  Returns the steps done: all of them,
+        or fewer when the topology changed (a split or merge: per-node arrays a caller holds, such as a
+        watch, are stale; call again for the rest) or after a step the screen flagged or that did not
+        converge (the caller looks at that state before going on).  Raises as :meth:`step`
+        (ConvergenceError, PulledOutError) with :attr:`advanced` = the steps done before.
         """
         if not (dt > 0.0 and math.isfinite(dt)):
             raise ValueError(f"time step must be positive and finite, got {dt!r}")
@@ -1103,6 +1106,7 @@ class Engine:
         if record is None:
             record = np.empty((m, kernel.REC_COLUMNS))
         watch_i, watch_f = watch if watch is not None else (_NO_WATCH_I, _NO_WATCH_F)
+        screen_i, screen_f = screen if screen is not None else (_NO_WATCH_I, _NO_WATCH_F)
         s = self._scalars
         version = self._spool.version
         k = 0
@@ -1119,11 +1123,13 @@ class Engine:
                     kernel.watch_loads(self._nodes, watch_i, watch_f, record, k)
                 k += 1
                 self.advanced = k
+                if screen is not None and kernel.screen_step(self._nodes, s, screen_i, screen_f, record, k - 1):
+                    break
                 continue
             w = self._weights(dt, dt, dt)
             done, why = kernel.advance(self._fast_arithmetic, self._nodes, self._slots, self._extra, self._pieces,
                                        self._index, s, w, self._spool.state, dt, position[k:], velocity[k:],
-                                       rotary[k:], watch_i, watch_f, record[k:])
+                                       rotary[k:], watch_i, watch_f, screen_i, screen_f, record[k:])
             k += done
             self.advanced = k
             if why == kernel.ADV_PULLED_OUT:
@@ -1136,6 +1142,8 @@ class Engine:
             topology = not bad and self._spool.stub_out_of_range
             self._after_steps(dt, bad=bad, topology=topology)
             self.advanced = k
+            if why == kernel.ADV_SCREEN:
+                break
         return k
 
     def refresh_geometry(self) -> None:

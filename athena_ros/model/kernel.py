@@ -2242,12 +2242,25 @@ SP_PULLED = 8  # m, the payout the refused step would have made (pulled out)
 SP_SIZE = 9
 
 # Why ``advance`` stopped.
-ADV_DONE, ADV_PYTHON, ADV_DIVERGED, ADV_PULLED_OUT = 0, 1, 2, 3
+ADV_DONE, ADV_PYTHON, ADV_DIVERGED, ADV_PULLED_OUT, ADV_SCREEN = 0, 1, 2, 3, 4
 
 # Columns of ``advance``'s per-step record.
 REC_HOOK, REC_ITER, REC_CONV, REC_FLAGS, REC_DOWN, REC_MAX_T, REC_MAX_T_E = 0, 1, 2, 3, 4, 5, 6
 REC_SECTION, REC_TORQUE, REC_TORQUE_E, REC_CABLE, REC_BOTTOM = 7, 8, 9, 10, 11
-REC_COLUMNS = 12
+REC_SCREEN, REC_RATIO = 12, 13  # the twin's load screen (screen_step): its bits and the load ratio
+REC_COLUMNS = 14
+
+# The twin's per-step load screen (:func:`screen_step`, twin/fastcheck.py): ``screen_i`` = (cablehead
+# node (< 1: none), sections k, first element of each section with a make-up torque…, its end…),
+# ``screen_f`` = (breaking-load factor, safe working load (NaN: off), make-up torque of each section…,
+# then 1/breaking load of every element).  Empty arrays: no screen.
+SI_CABLE, SI_SECTIONS, SI_FIRST = 0, 1, 2
+SF_FACTOR, SF_SWL, SF_LIMIT = 0, 1, 2
+
+# Bits of :func:`screen_loads`' answer (what may hold; the twin's full checks decide).
+SCREEN_IMPLAUSIBLE, SCREEN_MAKEUP, SCREEN_CABLE_COMPRESSION, SCREEN_SAFE_WORKING_LOAD = 1, 2, 4, 8
+#: Above this |torque| (N·m) the screen leaves the finiteness of Σ torque to the full check.
+SCREEN_TORQUE_SANE = 1e300
 
 # The load watch of a step (:func:`watch_loads`): ``watch_i`` = (node, cablehead element, sections k,
 # first element of each section…, its end…), ``watch_f`` = (share, safe working load, make-up torque
@@ -2346,23 +2359,85 @@ def watch_loads(nodes: FloatArray, watch_i: IntArray, watch_f: FloatArray, recor
     record[k, REC_FLAGS] = flags
 
 
+@numba.njit(cache=True, **NO_NRT)
+def screen_loads(tension: FloatArray, torque: FloatArray, hookload: float, inverse_breaking: FloatArray,
+                 factor: float, makeup_first: IntArray, makeup_last: IntArray, makeup_limit: FloatArray,
+                 cablehead: int, swl: float) -> tuple[int, float]:
+    """(bits, load ratio) of one step's element ``tension`` (N) and ``torque`` (N·m): twin/fastcheck.py.
+
+    Bit ``SCREEN_IMPLAUSIBLE``: some ``|T|·inverse_breaking`` beyond ``factor`` or NaN, a torque not
+    finite or beyond ``SCREEN_TORQUE_SANE``, or the hook load not finite; ``SCREEN_MAKEUP``: a section
+    ``[makeup_first, makeup_last)`` over its ``makeup_limit``; ``SCREEN_CABLE_COMPRESSION``: the element
+    above node ``cablehead`` (< 1: none) in compression; ``SCREEN_SAFE_WORKING_LOAD``: a tension above
+    ``swl`` (NaN: off).  The ratio is the largest ``|T|·inverse_breaking`` (NaN if one is).  Not ``nogil``
+    (fastcheck.py: the live tick would only wait to get the GIL back).
+    """
+    bits = 0
+    ratio = 0.0
+    n = tension.size
+    for e in range(n):
+        r = abs(tension[e]) * inverse_breaking[e]
+        if not r <= factor:  # beyond the limit, or NaN
+            bits |= SCREEN_IMPLAUSIBLE
+        if r > ratio or r != r:
+            ratio = r
+        if not abs(torque[e]) <= SCREEN_TORQUE_SANE:  # infinite, NaN or absurd
+            bits |= SCREEN_IMPLAUSIBLE
+    if not math.isfinite(hookload):
+        bits |= SCREEN_IMPLAUSIBLE
+    for j in range(makeup_limit.size):
+        limit = makeup_limit[j]
+        for e in range(makeup_first[j], makeup_last[j]):
+            if abs(torque[e]) > limit:
+                bits |= SCREEN_MAKEUP
+                break
+    if cablehead > 0 and tension[cablehead - 1] < 0.0:
+        bits |= SCREEN_CABLE_COMPRESSION
+    if swl == swl:
+        for e in range(n):
+            if tension[e] > swl:
+                bits |= SCREEN_SAFE_WORKING_LOAD
+                break
+    return bits, ratio
+
+
+@numba.njit(cache=True, **NO_NRT)
+def screen_step(nodes: FloatArray, s: FloatArray, screen_i: IntArray, screen_f: FloatArray, record: FloatArray,
+                k: int) -> bool:
+    """:func:`screen_loads` on the state after a step into ``record[k]`` (``REC_SCREEN``, ``REC_RATIO``);
+    True when the twin must look at this step in Python: a bit set, or the step did not converge."""
+    n_e = nodes.shape[1] - 1
+    sections = screen_i[SI_SECTIONS]
+    bits, ratio = screen_loads(nodes[R_TENSION, :n_e], nodes[R_TORQUE, :n_e], s[S_HOOK],
+                               screen_f[SF_LIMIT + sections:SF_LIMIT + sections + n_e], screen_f[SF_FACTOR],
+                               screen_i[SI_FIRST:SI_FIRST + sections],
+                               screen_i[SI_FIRST + sections:SI_FIRST + 2 * sections],
+                               screen_f[SF_LIMIT:SF_LIMIT + sections], screen_i[SI_CABLE], screen_f[SF_SWL])
+    record[k, REC_SCREEN] = bits
+    record[k, REC_RATIO] = ratio
+    return bits != 0 or s[S_CONV] == 0.0
+
+
 @numba.njit(cache=True, nogil=True, **NO_NRT)
 def advance(fast: bool, nodes: FloatArray, slots: FloatArray, extra: FloatArray, pieces: FloatArray,
             index: IntArray, s: FloatArray, w: FloatArray, sp: FloatArray, dt: float, position: FloatArray,
             velocity: FloatArray, rotary: FloatArray, watch_i: IntArray, watch_f: FloatArray,
-            record: FloatArray) -> tuple[int, int]:
+            screen_i: IntArray, screen_f: FloatArray, record: FloatArray) -> tuple[int, int]:
     """Up to ``position.size`` steps of ``dt`` (the k-th under ``position[k]``, ``velocity[k]``,
     ``rotary[k]``: :func:`payout_target`), in the fast or the exact arithmetic; ``w`` must be the
     weights of this dt after two steps of it (``S_DT1 = S_DT2 = dt``), the same for every step.
 
     Per step, ``record[k]``: the hook load (with the stub's weight), the bottom force, iterations,
     convergence and, with
-    a watch (``watch_i.size > 0``), :func:`watch_loads`.  Returns (steps done, why it stopped:
-    ``ADV_DONE``; ``ADV_PYTHON`` after a step with events, a geometry refresh due or a split/merge
-    due; ``ADV_DIVERGED`` after a non-finite step (counted); ``ADV_PULLED_OUT`` before the step
-    that would pull the string out, not counted).
+    a watch (``watch_i.size > 0``), :func:`watch_loads`; with a screen (``screen_i.size > 0``),
+    :func:`screen_step`.  Returns (steps done, why it stopped: ``ADV_DONE``; ``ADV_PYTHON`` after a
+    step with events, a geometry refresh due or a split/merge due; ``ADV_SCREEN`` after a step the
+    screen flags or that did not converge (checked before ``ADV_PYTHON``'s reasons, which the caller
+    then handles too); ``ADV_DIVERGED`` after a non-finite step (counted); ``ADV_PULLED_OUT`` before
+    the step that would pull the string out, not counted).
     """
     watching = watch_i.size > 0
+    screening = screen_i.size > 0
     for k in range(position.size):
         target = payout_target(nodes, s, sp, dt, position[k], velocity[k])
         if math.isnan(target):
@@ -2382,6 +2457,8 @@ def advance(fast: bool, nodes: FloatArray, slots: FloatArray, extra: FloatArray,
         record[k, REC_CONV] = s[S_CONV]
         if watching:
             watch_loads(nodes, watch_i, watch_f, record, k)
+        if screening and screen_step(nodes, s, screen_i, screen_f, record, k):
+            return k + 1, ADV_SCREEN
         if topology or s[S_GEO_DUE] != 0.0 or s[S_NEV] != 0.0:
             return k + 1, ADV_PYTHON
     return position.size, ADV_DONE

@@ -68,7 +68,7 @@ from rcl_interfaces.msg import (
 )
 from rclpy.clock import Clock, ClockType
 from rclpy.context import Context
-from rclpy.event_handler import SubscriptionEventCallbacks
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.exceptions import ParameterException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
@@ -120,6 +120,15 @@ SWITCH_INTERVAL = 5e-4
 #: The executor's wait when nothing comes, s: how soon Ctrl-C / SIGTERM and a thread's error are seen (the
 #: ticks do not depend on it; each idle wake-up costs the executor's wait-set rebuild, ~0.3 ms of Python).
 SPIN_TIMEOUT = 0.2
+#: The outputs' publishers take no QoS event handlers (rclpy gives each publisher two by default, an
+#: incompatible-QoS and an incompatible-type warning): every handler is a waitable that the executor
+#: re-adds to its wait set on each wake-up in Python, and with 22 publishers they were 42 of the node's 54
+#: waitables, doubling the executor's cost per incoming message (~0.56 → 0.27 ms of CPU per wake-up, all of
+#: it holding the GIL the tick thread needs).  A subscriber asking for a QoS a twin output does not offer is
+#: still told: its own client library reports the incompatible publisher (rclpy and rclcpp log it), and
+#: ``ros2 topic info -v`` shows both profiles (docs/ros.md "QoS").  The inputs keep their handlers: an
+#: incompatible publisher of an input is counted and named in /diagnostics.
+PUBLISHER_DEFAULT_EVENTS = False
 
 _PARAM_TYPES = {str: ParameterType.PARAMETER_STRING, float: ParameterType.PARAMETER_DOUBLE,
                 int: ParameterType.PARAMETER_INTEGER, bool: ParameterType.PARAMETER_BOOL}
@@ -246,7 +255,8 @@ class TwinNode(Node):
         self.input_delay_ns = round(float(values["input_delay"]) * NS)
         self._pub: dict[str, Any] = {}
         for topic in topics.OUTPUTS + (topics.DIAGNOSTICS,):
-            self._pub[topic.name] = self.create_publisher(self._msg_class(topic), topic.name, qos_profile(topic.qos))
+            self._pub[topic.name] = self.create_publisher(self._msg_class(topic), topic.name, qos_profile(topic.qos),
+                                                          event_callbacks=PublisherEventCallbacks(use_default_callbacks=PUBLISHER_DEFAULT_EVENTS))
         self._resolved = {spec.name: self.resolve_topic_name(spec.name) for spec in topics.ALL_TOPICS}
         self.view: Any = None
         self._view_md = False  # a Foxglove client subscribed to string/md: send it again (server thread sets it)

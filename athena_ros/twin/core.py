@@ -95,7 +95,7 @@ import numpy as np
 import athena_ros.depth as depth
 from athena_ros import limits
 from athena_ros.errors import ConvergenceError, InputError, PulledOutError
-from athena_ros.model import si
+from athena_ros.model import kernel, si
 from athena_ros.model.config import Scenario, SectionKind
 from athena_ros.model.engine import Engine, Event, Snapshot, SurfaceCommand
 from athena_ros.run import NS, Cadence, Run, Sample, StepResult
@@ -348,6 +348,9 @@ PERIOD_MIN_SAMPLES = 8
 MAX_PENDING_INPUTS = 1024
 #: Engine events kept for inspection (the engine's own list is drained after every step).
 RECENT_EVENTS = 256
+#: The most steps :meth:`TwinCore._advance_run` takes in one compiled run (Engine.advance): a live tick is
+#: a few steps and a replay's runs end at every output sample, so this only bounds a catch-up.
+MAX_RUN_STEPS = 64
 #: How long (model time) the model status stays ERROR after a re-initialisation, s.
 MODEL_ERROR_HOLD = 10.0
 #: Alarm codes (prefixes) that are conditions set and cleared explicitly, never by the hold time.
@@ -449,6 +452,12 @@ class TwinCore:
         self._run = Run(engine, output_interval=self._publish_interval(settings), downhole_node=downhole,
                         downhole_probe=settings.downhole_probe or None)
         self._element_md = 0.5 * (self.node_md[:-1] + self.node_md[1:])
+        #: Engine.advance's per-step commands and record for :meth:`_advance_run` (no allocation per run).
+        self._run_buffers = (np.empty(MAX_RUN_STEPS), np.empty(MAX_RUN_STEPS), np.empty(MAX_RUN_STEPS),
+                             np.zeros((MAX_RUN_STEPS, kernel.REC_COLUMNS)))
+        #: :meth:`_screen_arrays`' cache and what it was built from (the mesh's breaking loads, the settings).
+        self._screen_key: tuple[int, float, float | None] | None = None
+        self._screen_cache: tuple[np.ndarray, np.ndarray] | None = None
         self.breaking_load = element_breaking_load(self.engine)
         self._inverse_breaking = 1.0 / self.breaking_load
         self._screen_setup()
@@ -458,6 +467,8 @@ class TwinCore:
         #: Recent engine events (jar fire, bit stick, ...), oldest dropped.
         self.recent_events: deque[Event] = deque(maxlen=RECENT_EVENTS)
         # statistics
+        #: Steps taken in compiled runs (:meth:`_advance_run`); the others were single :meth:`_step` calls.
+        self.compiled_steps = 0
         self.overruns = 0
         self.skipped_ns = 0
         self.divergences = 0
@@ -615,12 +626,13 @@ class TwinCore:
         if skip and lag > round(self.settings.max_lag * NS):
             skipped = (lag // self._dt_ns) * self._dt_ns
             self._skip(skipped, clock_ns)
-        steps = 0
+        start = self._steps
         while self.model_stamp_ns + self._dt_ns <= clock_ns:
-            self._step()
-            steps += 1
+            if not self._advance_run(clock_ns):
+                self._step()
             if deadline is not None and time.perf_counter() > deadline:
                 break
+        steps = self._steps - start
         self._update_input_levels(clock_ns)
         if self.calibrator is not None:
             self._calibrate()
@@ -930,6 +942,7 @@ class TwinCore:
 
     # -- stepping
     def _step(self) -> None:
+        """One step under the command of its start (the inputs stamped by then applied)."""
         start_ns = self.model_stamp_ns
         self._apply_pending(start_ns)
         command = self.command(start_ns)
@@ -937,15 +950,102 @@ class TwinCore:
             step = self._run.step(self._dt, command, time=(self._steps + 1) * self._dt)
         except PulledOutError as err:  # raised before the step: the state is intact
             step = self._pulled_out(err, command)
+        self._took(step)
+
+    def _advance_run(self, clock_ns: int) -> bool:
+        """The steps up to ``clock_ns`` that need no Python between them as one compiled run
+        (``Run.advance``); False when none could be taken that way (the caller takes a :meth:`_step`).
+
+        A run starts like :meth:`_step` (the inputs stamped by its start applied, the command of its start)
+        and holds that command: it ends before the step at which the next pending input is applied, or
+        at which the command's stale edge lies (:meth:`command`'s span), after the step at which the
+        measured-vs-predicted comparison is due, after the step with an output sample due (Run.advance),
+        and after any step that needs a look: the load screen (kernel.screen_step, the same tests as
+        :meth:`_screen`) flagged it or it did not converge, events, a split or merge, a divergence.
+        That last step then gets exactly :meth:`_step`'s treatment (:meth:`_took`); the steps before it
+        were clean, and what :meth:`_step` would have done after each of them is only the load ratio,
+        which the last one overwrites.  Engine.advance takes each step exactly as Engine.step, so the
+        model, its samples, alarms and stamps are those of step-by-step stepping, bit for bit
+        (test/test_twin_runs.py).  Test engines that override ``step`` are stepped one by one.
+        """
+        engine = self.engine
+        if type(engine).step is not Engine.step or type(engine).advance is not Engine.advance:
+            return False
+        start_ns = self.model_stamp_ns
+        dt_ns = self._dt_ns
+        steps = min((clock_ns - start_ns) // dt_ns, MAX_RUN_STEPS)
+        if steps < 2:
+            return False
+        self._apply_pending(start_ns)
+        command = self.command(start_ns)
+        ends = [start_ns + dt_ns * k for k in range(1, steps)]  # the starts of steps 2, 3, …
+        limit = self._command_span[1]
+        if self._pending:
+            limit = min(limit, min(p.stamp_ns for p in self._pending) - 1)
+        steps = 1 + sum(1 for t in ends if t <= limit)  # steps whose start holds the command
+        due = self.residuals.next_due_ns
+        for k in range(steps):  # the comparison of measured and predicted: after the step ending at ≥ due
+            if start_ns + dt_ns * (k + 1) >= due:
+                steps = k + 1
+                break
+        if steps < 2:
+            return False
+        screen = self._screen_arrays()
+        position, velocity, rotary, record = self._run_buffers
+        position[:steps] = math.nan if command.position is None else command.position
+        velocity[:steps] = math.nan if command.velocity is None else command.velocity
+        rotary[:steps] = 0.0 if command.rotary_speed is None else command.rotary_speed
+        run = self._run
+        step = run.advance(self._dt, position[:steps], velocity[:steps], rotary[:steps], record[:steps],
+                           screen=screen)
+        self.compiled_steps += run.advanced
+        if step is not None:
+            last = record[run.advanced - 1]
+            self._took(step, None if screen is None else (int(last[kernel.REC_SCREEN]), float(last[kernel.REC_RATIO])))
+        if run.refused is not None:  # the next step would pull the string out: as _step does
+            refused, run.refused = run.refused, None
+            self._took(self._pulled_out(refused, command))
+        return True
+
+    def _screen_arrays(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """kernel.screen_step's arrays for the current mesh and settings (cached; None: no screen, the
+        mesh is not the one the screen was set up for)."""
+        n = self.engine.element_tension.shape[0]
+        if n != self._inverse_breaking.shape[0] or self._screen_end > n or self._screen_cablehead > n:
+            return None
+        swl = self.settings.safe_working_load
+        key = (id(self._inverse_breaking), self.settings.breaking_load_factor, swl)
+        if self._screen_key != key:
+            sections = self._makeup_limit.size
+            screen_i = np.concatenate([[self._screen_cablehead, sections], self._makeup_first,
+                                       self._makeup_last]).astype(np.int64)
+            screen_f = np.concatenate([[self.settings.breaking_load_factor, math.nan if swl is None else swl],
+                                       self._makeup_limit, self._inverse_breaking]).astype(np.float64)
+            self._screen_cache = (screen_i, screen_f)
+            self._screen_key = key
+        return self._screen_cache
+
+    def _took(self, step: StepResult, screened: tuple[int, float] | None = None) -> None:
+        """What follows a step: events, a divergence, the node caches, the load checks, the comparison of
+        measured and predicted, the sample.  ``screened``: the step's load screen (bits, ratio), already
+        computed by kernel.screen_step on this state (unused when the nodes changed: the screen is then
+        recomputed, as :meth:`_screen` decides)."""
         self._note_events(step.events)
         if step.error is not None:
             self._diverged(step.error, step)
             return
         if topology_changed(self.engine, self._topology):
             self._refresh_nodes()
+            screened = None
         # Views of the engine's flat state, not a State copy: this runs every step at 1 kHz.
         tension, torque = self.engine.element_tension, self.engine.element_torque
-        if self._screen(tension, torque):  # one compiled pass found nothing to report (twin/fastcheck.py)
+        if screened is not None:
+            clean = screened[0] == 0
+            if clean:
+                self.load_ratio = screened[1]
+        else:
+            clean = self._screen(tension, torque)
+        if clean:  # one compiled pass found nothing to report (twin/fastcheck.py)
             if not step.converged:
                 self._check_loads(tension, torque, step.converged, step.iterations)
         else:  # the full checks decide and word the alarms
@@ -1020,6 +1120,7 @@ class TwinCore:
         self._screen_end = max((r[1] for r in rows), default=0)
         self._screen_cablehead = self._cablehead if self._cablehead is not None else -1
         self._screen(self.engine.element_tension, self.engine.element_torque, set_ratio=False)
+        self._screen_key = None  # _screen_arrays' cache
 
     def _screen(self, tension: np.ndarray, torque: np.ndarray, *, set_ratio: bool = True) -> bool:
         """True when :func:`fastcheck.screen` finds nothing to report on this step (``load_ratio`` is set);

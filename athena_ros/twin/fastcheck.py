@@ -21,70 +21,28 @@ The screen is conservative where the numpy form's floating point could differ fr
 ``|torque|`` above :data:`TORQUE_SANE` (a torque no string could carry; the full check then
 runs np.sum itself).  Not ``nogil``: a call takes ~2 µs, and releasing the GIL would only let
 another thread take it and make the tick wait to get it back.
+
+The compiled function is ``kernel.screen_loads`` (in kernel.py, so that ``kernel.advance`` can run the
+screen after each step of a compiled run without a cross-file numba call: the live core steps a tick's
+steps in one ``Engine.advance`` and comes back to Python only at a step the screen flags,
+twin/core.py "Stepping"); this module is its name and its documentation for the twin.
 """
 
 from __future__ import annotations
 
-import math
-
-import numba
-import numpy as np
-from numpy.typing import NDArray
+from athena_ros.model import kernel
 
 #: Bits of :func:`screen`'s answer.
-IMPLAUSIBLE = 1
-MAKEUP = 2
-CABLE_COMPRESSION = 4
-SAFE_WORKING_LOAD = 8
+IMPLAUSIBLE = kernel.SCREEN_IMPLAUSIBLE
+MAKEUP = kernel.SCREEN_MAKEUP
+CABLE_COMPRESSION = kernel.SCREEN_CABLE_COMPRESSION
+SAFE_WORKING_LOAD = kernel.SCREEN_SAFE_WORKING_LOAD
 
 #: Above this |torque| (N·m) the screen leaves the finiteness of Σ torque to the full check.
-TORQUE_SANE = 1e300
+TORQUE_SANE = kernel.SCREEN_TORQUE_SANE
 
-
-@numba.njit(cache=True)
-def screen(
-    tension: NDArray[np.float64],
-    torque: NDArray[np.float64],
-    hookload: float,
-    inverse_breaking: NDArray[np.float64],
-    factor: float,
-    makeup_first: NDArray[np.int64],
-    makeup_last: NDArray[np.int64],
-    makeup_limit: NDArray[np.float64],
-    cablehead: int,
-    swl: float,
-) -> tuple[int, float]:
-    """(bits, load ratio) of one step's element ``tension`` (N) and ``torque`` (N·m) (module docstring).
-
-    ``makeup_*``: the sections with a make-up torque, their element range ``[first, last)`` and
-    limit; ``cablehead`` the node at the bottom of the cable (its element above is checked; < 1:
-    none); ``swl`` the safe working load (NaN: off).
-    """
-    bits = 0
-    ratio = 0.0
-    n = tension.size
-    for e in range(n):
-        r = abs(tension[e]) * inverse_breaking[e]
-        if not r <= factor:  # beyond the limit, or NaN
-            bits |= IMPLAUSIBLE
-        if r > ratio or r != r:
-            ratio = r
-        q = torque[e]
-        if not abs(q) <= TORQUE_SANE:  # infinite, NaN or absurd
-            bits |= IMPLAUSIBLE
-    if not math.isfinite(hookload):
-        bits |= IMPLAUSIBLE
-    for s in range(makeup_limit.size):
-        limit = makeup_limit[s]
-        for e in range(makeup_first[s], makeup_last[s]):
-            if abs(torque[e]) > limit:
-                bits |= MAKEUP
-                break
-    if cablehead > 0 and tension[cablehead - 1] < 0.0:
-        bits |= CABLE_COMPRESSION
-    if swl == swl:
-        for e in range(n):
-            if tension[e] > swl:
-                bits |= SAFE_WORKING_LOAD
-                break
-    return bits, ratio
+#: ``screen(tension, torque, hookload, inverse_breaking, factor, makeup_first, makeup_last, makeup_limit,
+#: cablehead, swl) -> (bits, load ratio)`` of one step (module docstring; ``makeup_*``: the sections with
+#: a make-up torque, their element range ``[first, last)`` and limit; ``cablehead`` the node at the
+#: bottom of the cable, < 1: none; ``swl`` the safe working load, NaN: off).
+screen = kernel.screen_loads

@@ -1,0 +1,152 @@
+"""The live core's compiled runs (TwinCore._advance_run, Run.advance, Engine.advance with the load screen,
+kernel.screen_step): a tick's steps taken in one compiled run give the model, samples, alarms, residuals
+and statistics of step-by-step stepping bit for bit.
+
+Each case drives two cores with the same calls: the core as it runs live, and the same core on an engine
+whose ``step`` is overridden (a subclass that only calls ``Engine.step``), which the core steps one by one.
+The feed has what ends a run early: inputs stamped between steps, a stale winch velocity, measured hook
+loads (the measured-vs-predicted comparison), jar fires (engine events), a safe working load that the
+pickups pass (the screen flags those steps and the full checks word the alarm), nodes entering and leaving
+at the surface and a pull-out past the top section (refused, the surface held).  Each case also asserts that
+most steps were taken in compiled runs, so that the comparison cannot pass by never batching.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from conftest import FOOT, INCH, LBF, cable, make_scenario, tube
+
+from athena_ros.model.config import Scenario, SectionKind
+from athena_ros.model.engine import Engine, SurfaceCommand
+from athena_ros.scenario import load_scenario
+from athena_ros.twin.core import NS, InputKind, TwinCore, TwinSettings
+from athena_ros.twin.depth import PULLED_OUT
+
+ROOT = Path(__file__).resolve().parents[1]
+JARRING = ROOT / "config" / "bags" / "jarring_stuck_fish.yaml"
+T0 = 1_000 * NS
+MS = 1_000_000
+
+
+class _StepByStep(Engine):
+    """The same engine, stepped one by one by the core (it batches only an unmodified ``Engine.step``)."""
+
+    def step(self, dt: float, command: SurfaceCommand) -> None:
+        super().step(dt, command)
+
+
+def _pair(scenario: Scenario, settings: TwinSettings) -> tuple[TwinCore, TwinCore]:
+    batched = TwinCore(scenario, settings)
+    single = TwinCore(scenario, settings, engine_factory=_StepByStep)
+    for core in (batched, single):
+        core.start(T0)
+    return batched, single
+
+
+def _feed(cores: tuple[TwinCore, TwinCore], script: list[tuple[int, InputKind | None, float]]) -> None:
+    """``script``: (clock ns, input or None, value), in clock order: advance both cores to the clock, then
+    give both the input stamped at that clock."""
+    for clock, kind, value in script:
+        for core in cores:
+            core.advance_to(clock, skip=False)
+            if kind is not None:
+                core.receive(kind, value, clock)
+
+
+def _same_sample(a: Any, b: Any) -> None:
+    assert a._fields == b._fields
+    for name, x, y in zip(a._fields, a, b, strict=True):
+        if isinstance(x, np.ndarray) or isinstance(y, np.ndarray):
+            assert np.array_equal(x, y, equal_nan=True), name
+        elif isinstance(x, float) and math.isnan(x):
+            assert isinstance(y, float) and math.isnan(y), name
+        else:
+            assert x == y, name
+
+
+def _assert_same(batched: TwinCore, single: TwinCore) -> None:
+    samples_a, samples_b = batched.pop_samples(), single.pop_samples()
+    assert len(samples_a) == len(samples_b) > 0
+    for a, b in zip(samples_a, samples_b, strict=True):
+        _same_sample(a, b)
+    assert batched.pop_alarms() == single.pop_alarms()
+    assert batched.pop_residuals() == single.pop_residuals()
+    for name in ("steps", "nonconverged_steps", "max_iterations", "engine_events", "load_ratio", "model_stamp_ns",
+                 "late_inputs", "reinitialisations"):
+        assert getattr(batched, name) == getattr(single, name), name
+    assert list(batched.recent_events) == list(single.recent_events)
+    assert batched.active_alarms == single.active_alarms
+    assert np.array_equal(batched.engine.element_tension, single.engine.element_tension)
+    assert batched.engine.hookload == single.engine.hookload
+    assert single.compiled_steps == 0
+    assert batched.compiled_steps > 0.7 * batched.steps, (batched.compiled_steps, batched.steps)
+
+
+def _jarring_script(*, seed: int) -> list[tuple[int, InputKind | None, float]]:
+    """Irregular ticks (1–9 ms), a winch velocity at ~50 Hz off the step grid and a measured hook load at
+    10 Hz, 18 s: pick up at 60 ft/min from 0.3 s to 9 s (the jar fires), no velocity from 9 s to 10.6 s
+    (it goes stale after input_timeout, 1 s: the surface is held), slack off from 10.6 s."""
+    rng = random.Random(seed)
+    script: list[tuple[int, InputKind | None, float]] = []
+    clock, next_input, next_load = T0, T0 + 300 * MS + 370_000, T0 + 1_130_000
+    end = T0 + 18 * NS
+    speed = 60.0 * FOOT / 60.0
+    while clock < end:
+        clock += rng.randint(1, 9) * MS + rng.randint(0, 999) * 1000
+        while next_input <= clock:
+            t = (next_input - T0) / NS
+            if not 9.0 < t < 10.6:  # the outage
+                script.append((next_input, InputKind.WINCH_VELOCITY, -speed if t < 9.0 else speed))
+            next_input += 20 * MS + rng.randint(-2_000, 2_000) * 1000
+        while next_load <= clock:
+            script.append((next_load, InputKind.HOOKLOAD, 15_000.0 + rng.uniform(-500.0, 500.0)))
+            next_load += 100 * MS
+        script.append((clock, None, 0.0))
+    script.sort(key=lambda item: item[0])
+    return script
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("swl", [None, 17_500.0])
+def test_compiled_runs_reproduce_step_by_step_jarring(swl: float | None) -> None:
+    """The bench's jarring well (config/bags/jarring_stuck_fish.yaml), 18 s: the jar fires, the input goes
+    stale, residuals; with a safe working load of 17.5 kN (static hook load ~14.9 kN, the jar's up-release
+    adds 5.3 kN) the pickup passes it (SAFE WORKING LOAD worded by the full checks on the steps the screen
+    flags)."""
+    scenario = load_scenario(JARRING, live=True)
+    batched, single = _pair(scenario, TwinSettings(dt=1e-3, publish_interval=0.02, max_lag=60.0,
+                                                   safe_working_load=swl))
+    _feed((batched, single), _jarring_script(seed=7))
+    alarms = [e.code for e in batched._alarm_events]
+    _assert_same(batched, single)
+    assert batched.engine_events > 0  # the jar fired
+    assert ("SAFE WORKING LOAD" in alarms) == (swl is not None)
+    assert any(code.startswith("STALE INPUT") for code in alarms)
+
+
+def test_compiled_runs_reproduce_step_by_step_through_payout_and_pull_out() -> None:
+    """A 30 m cable and tool (3 m elements): run in at 2 m/s (nodes enter at the surface), then pulled out
+    at 5 m/s past the top section (PULLED OUT, the surface held), then run back in."""
+    short = (cable(30.0, name="cable"), tube(SectionKind.TOOL, 10.0 * FOOT, 3.5 * INCH, 1.5 * INCH,
+                                              weight=300.0 * LBF, name="tool"))
+    scenario = make_scenario(short, depth=1000.0, element_length=3.0, duration=1.0)
+    batched, single = _pair(scenario, TwinSettings(dt=1e-3, publish_interval=0.01, max_lag=60.0))
+    script: list[tuple[int, InputKind | None, float]] = []
+    clock = T0
+    for seconds, velocity in ((5.0, 2.0), (12.0, -5.0), (4.0, 2.0)):
+        for _ in range(round(seconds / 0.1)):
+            script.append((clock, InputKind.WINCH_VELOCITY, velocity))
+            script.extend((clock + k * 4 * MS, None, 0.0) for k in range(1, 25))
+            clock += 100 * MS
+    _feed((batched, single), script)
+    codes = [e.code for e in batched._alarm_events]
+    nodes = {s.node_md.size for s in batched._samples if s.node_md is not None}
+    _assert_same(batched, single)
+    assert PULLED_OUT in codes
+    assert len(nodes) > 3  # nodes entered and left
