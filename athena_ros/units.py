@@ -36,6 +36,7 @@ from __future__ import annotations
 import enum
 import functools
 import math
+import os
 import re
 from collections.abc import Mapping
 from types import MappingProxyType
@@ -47,8 +48,28 @@ import pint
 
 from athena_ros.errors import UnitError
 
+#: Where pint keeps its parsed unit definitions between runs (platformdirs' user cache, e.g.
+#: ~/.cache/pint): parsing them is ~0.4 s of every start of ``athena`` (issue 9's cold-start target),
+#: loading the cache ~0.1 s.  ``ATHENA_PINT_CACHE=off`` parses them every time.
+PINT_CACHE = ":auto:"
+
+
+def _registry() -> pint.UnitRegistry[Any]:
+    """pint's registry of the default definitions, from its cache where it can (:data:`PINT_CACHE`).
+
+    A cache that cannot be read or written (a read-only home, a file another process is writing) is
+    not an error: the definitions are parsed as without one (same registry, same units).
+    """
+    if os.environ.get("ATHENA_PINT_CACHE", "").lower() != "off":
+        try:
+            return pint.UnitRegistry(cache_folder=PINT_CACHE)
+        except Exception:
+            pass
+    return pint.UnitRegistry()
+
+
 #: The one unit registry of athena_ros.
-ureg: Final[pint.UnitRegistry[Any]] = pint.UnitRegistry()
+ureg: Final[pint.UnitRegistry[Any]] = _registry()
 ureg.define("pound_per_gallon = pound / gallon = ppg")
 ureg.define("pound_mass = pound = lbm")
 # Survey exports write the US survey foot "usft"; pint alone reads it as a micro-"sft".

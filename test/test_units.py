@@ -249,3 +249,19 @@ def test_quantity_aliases_and_array_conversion() -> None:
 def test_rpm_to_rad_per_s_is_two_pi_over_sixty() -> None:
     assert rpm_to_rad_per_s == pytest.approx(2 * math.pi / 60, rel=1e-15)
     assert 100 * rpm_to_rad_per_s == pytest.approx(10.471975511965976, rel=1e-15)
+
+
+@pytest.mark.parametrize("cache", ["file", "off"])
+def test_a_pint_cache_that_cannot_be_used_gives_the_same_registry(tmp_path, monkeypatch, cache: str) -> None:  # type: ignore[no-untyped-def]
+    """units._registry with its definitions cache unusable (the cache folder is a plain file) or switched off
+    (ATHENA_PINT_CACHE=off) is a registry like any other: 1 ft = 0.3048 m, 1 lbf = 4.4482216152605 N."""
+    import athena_ros.units as units
+
+    blocker = tmp_path / "not-a-folder"
+    blocker.write_text("x")
+    monkeypatch.setattr(units, "PINT_CACHE", str(blocker))
+    if cache == "off":
+        monkeypatch.setenv("ATHENA_PINT_CACHE", "off")
+    registry = units._registry()
+    assert registry.Quantity(1.0, "ft").to("m").magnitude == pytest.approx(0.3048, rel=1e-15)
+    assert registry.Quantity(1.0, "lbf").to("N").magnitude == pytest.approx(4.4482216152605, rel=1e-12)
