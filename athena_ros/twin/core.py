@@ -129,11 +129,17 @@ class InputKind(enum.Enum):
 
     @property
     def topic(self) -> TopicSpec:
-        return topics.BY_NAME[self.value]
+        return _INPUT_TOPICS[self]
 
     @property
     def drives_model(self) -> bool:
-        return self.topic.role is topics.Role.INPUT
+        return self in _DRIVES_MODEL
+
+
+#: Each input's topic, and the inputs that drive the model (the others are measurements): looked up at
+#: every step and tick, so kept as plain tables rather than found through ``topics.BY_NAME``.
+_INPUT_TOPICS = {kind: topics.BY_NAME[kind.value] for kind in InputKind}
+_DRIVES_MODEL = frozenset(kind for kind in InputKind if _INPUT_TOPICS[kind].role is topics.Role.INPUT)
 
 
 #: Yield stress used to estimate a section's breaking load, Pa: 135 ksi, API grade S-135, the
@@ -1010,7 +1016,7 @@ class TwinCore:
     def _screen_arrays(self) -> tuple[np.ndarray, np.ndarray] | None:
         """kernel.screen_step's arrays for the current mesh and settings (cached; None: no screen, the
         mesh is not the one the screen was set up for)."""
-        n = self.engine.element_tension.shape[0]
+        n = self.engine.n_nodes - 1
         if n != self._inverse_breaking.shape[0] or self._screen_end > n or self._screen_cablehead > n:
             return None
         swl = self.settings.safe_working_load
