@@ -288,8 +288,27 @@ class Run:
         return StepResult(self.time, int(last[kernel.REC_ITER]), bool(last[kernel.REC_CONV]), self._drain(), due)
 
     def sample(self, *, stamp_ns: int = 0, model_time: float | None = None) -> Sample:
-        """The :class:`Sample` of the current state (``stamp_ns``: its ROS time; offline, sim time)."""
+        """The :class:`Sample` of the current state (``stamp_ns``: its ROS time; offline, sim time).
+
+        From ``Engine.sample_values`` (what a sample reads, no Snapshot) unless this step's snapshot was
+        made already or the engine is another kind; both give the same sample bit for bit
+        (test/test_twin_runs.py).
+        """
         when = self.time if model_time is None else model_time
+        engine = self.engine
+        if self._snapshot is None and isinstance(engine, Engine) and depth.is_moving_engine(engine):
+            # the compiled engine's lean read: a Snapshot only when something else asks for one
+            values = engine.sample_values()
+            node_md = depth.current_node_md(engine)
+            return Sample(
+                stamp_ns=int(stamp_ns), model_time=float(when),
+                downhole_tension=values.tension_at(self.downhole_node, engine.below_share),
+                downhole_torque=values.bottom_torque, hookload=values.hookload,
+                surface_torque=values.surface_torque, jar_state=values.jar_state, jar_force=values.jar_force,
+                tension=values.tension, torque=values.torque, iterations=values.iterations,
+                converged=values.converged, tool_md=depth.tool_md(engine, node_md),
+                length_in_hole=depth.length_in_hole(engine), node_md=node_md,
+                topology_version=depth.topology_version(engine))
         snapshot = self.snapshot
         node_md = depth.current_node_md(self.engine, snapshot)
         return sample_of(snapshot, stamp_ns=stamp_ns, model_time=when, downhole_node=self.downhole_node,

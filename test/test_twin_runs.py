@@ -150,3 +150,32 @@ def test_compiled_runs_reproduce_step_by_step_through_payout_and_pull_out() -> N
     _assert_same(batched, single)
     assert PULLED_OUT in codes
     assert len(nodes) > 3  # nodes entered and left
+
+
+SCENARIOS = sorted((ROOT / "config" / "scenarios").glob("*.yaml"))
+
+
+@pytest.mark.parametrize("path", SCENARIOS, ids=[p.stem for p in SCENARIOS])
+def test_lean_sample_is_the_snapshot_sample(path: Path) -> None:
+    """Run.sample from Engine.sample_values (the twin's path: no Snapshot) against the sample of the
+    step's Snapshot (run.sample_of), at every downhole choice (the default node and each probe), over
+    steps that run in, pick up and rotate (md probes follow the moving string): equal bit for bit."""
+    from athena_ros.run import Run
+
+    scenario = load_scenario(path)
+    engine = Engine(scenario)
+    runs = [Run(engine, output_interval=1.0, downhole_node=engine.n_nodes // 2)]
+    runs += [Run(engine, output_interval=1.0, downhole_probe=name) for name in engine.probe_nodes]
+    compared = 0
+    for k in range(600):
+        velocity = 1.5 if k < 300 else -1.5
+        engine.step(1e-3, SurfaceCommand(velocity=velocity, rotary_speed=2.0 if k > 450 else None))
+        if k % 60 == 59:
+            for run in runs:
+                run._snapshot = None
+                lean = run.sample(stamp_ns=k, model_time=k * 1e-3)
+                assert run._snapshot is None  # no Snapshot was made for it
+                _ = run.snapshot
+                _same_sample(lean, run.sample(stamp_ns=k, model_time=k * 1e-3))
+                compared += 1
+    assert compared == 10 * len(runs)

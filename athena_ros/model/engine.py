@@ -1216,6 +1216,29 @@ class Engine:
 
     # ------------------------------------------------------------------ outputs
 
+    def sample_values(self) -> SampleValues:
+        """The part of :meth:`snapshot` a twin sample reads (run.Run.sample), without the rest
+        (displacements, velocities, normal force, buckling, maxima: ~60 µs at 1,000 elements, at every
+        published sample).  Like :meth:`snapshot` it first brings the ``md`` probes to the nodes now
+        at their depths."""
+        nodes, s = self._nodes, self._scalars
+        if self._spool.payout != 0.0 or self._spool.version:  # the string moved through the surface
+            self._spool.update_md_probes(self)
+        element_tension = nodes[kernel.R_TENSION, :-1]
+        jar_state = _JAR_STATES[int(s[kernel.S_JAR_STATE])]
+        return SampleValues(
+            tension=_node_values(element_tension),
+            torque=_node_values(nodes[kernel.R_TORQUE, :-1]),
+            hookload=float(s[kernel.S_HOOK]),
+            bottom_force=float(s[kernel.S_BOT_F]),
+            surface_torque=float(s[kernel.S_SURF_TQ]),
+            bottom_torque=float(s[kernel.S_BOT_TQ]),
+            jar_state=jar_state.value,
+            jar_force=float(element_tension[self.jar.element]) if self.jar is not None else 0.0,
+            iterations=int(s[kernel.S_ITER]),
+            converged=bool(s[kernel.S_CONV]),
+        )
+
     def snapshot(self) -> Snapshot:
         nodes, s = self._nodes, self._scalars
         mesh = self.mesh
@@ -1278,6 +1301,34 @@ class Engine:
             torque_at_node=torque_at_node,
             bottom_held=not math.isnan(s[kernel.S_BOT_AX]) and not s[kernel.S_TD_DOWN],
         )
+
+
+class SampleValues(NamedTuple):
+    """What a twin sample reads of the state (:meth:`Engine.sample_values`): the node-value profiles
+    (``Snapshot.tension`` / ``torque``, copies), the surface and bottom reactions, the jar, convergence."""
+
+    tension: FloatArray
+    torque: FloatArray
+    hookload: float
+    bottom_force: float
+    surface_torque: float
+    bottom_torque: float
+    jar_state: str
+    jar_force: float
+    iterations: int
+    converged: bool
+
+    def tension_at(self, node: int, below_share: FloatArray) -> float:
+        """``Snapshot.tension_at_node[node]`` (:func:`point_values`, the same arithmetic): the surface
+        reaction at node 0, the bottom's applied load at the last node, else
+        ``T_below + s·(T_above − T_below)`` of the elements around the node."""
+        last = self.tension.size - 1
+        if node == 0:
+            return self.hookload
+        if node == last:
+            return self.bottom_force
+        above, below = float(self.tension[node]), float(self.tension[node + 1])  # elements node − 1, node
+        return below + float(below_share[node]) * (above - below)
 
 
 def _node_values(element_values: FloatArray) -> FloatArray:

@@ -984,16 +984,16 @@ class TwinCore:
             return False
         self._apply_pending(start_ns)
         command = self.command(start_ns)
-        ends = [start_ns + dt_ns * k for k in range(1, steps)]  # the starts of steps 2, 3, …
+        # the steps whose start (start_ns + k·dt) still holds the command: before the stale edge and the
+        # next pending input
         limit = self._command_span[1]
         if self._pending:
             limit = min(limit, min(p.stamp_ns for p in self._pending) - 1)
-        steps = 1 + sum(1 for t in ends if t <= limit)  # steps whose start holds the command
+        steps = min(steps, 1 + max(0, (limit - start_ns) // dt_ns))
+        # the comparison of measured and predicted: after the first step that ends at or after it is due
         due = self.residuals.next_due_ns
-        for k in range(steps):  # the comparison of measured and predicted: after the step ending at ≥ due
-            if start_ns + dt_ns * (k + 1) >= due:
-                steps = k + 1
-                break
+        if due < start_ns + steps * dt_ns:
+            steps = max(1, -((start_ns - due) // dt_ns))
         if steps < 2:
             return False
         screen = self._screen_arrays()
