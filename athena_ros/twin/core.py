@@ -993,7 +993,7 @@ class TwinCore:
         # the comparison of measured and predicted: after the first step that ends at or after it is due
         due = self.residuals.next_due_ns
         if due < start_ns + steps * dt_ns:
-            steps = max(1, -((start_ns - due) // dt_ns))
+            steps = max(1, int(-((start_ns - due) // dt_ns)))
         if steps < 2:
             return False
         screen = self._screen_arrays()
