@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 import random
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -179,3 +180,43 @@ def test_lean_sample_is_the_snapshot_sample(path: Path) -> None:
                 _same_sample(lean, run.sample(stamp_ns=k, model_time=k * 1e-3))
                 compared += 1
     assert compared == 10 * len(runs)
+
+
+@pytest.mark.parametrize("case", ["pickup", "rotating"])
+def test_run_advance_is_run_step_through_a_divergence(case: str) -> None:
+    """Run.advance against Run.step on twin engines of the bench's cases: the same steps, model time,
+    statistics, due outputs and results, and a NaN put into the state mid-run ends the run at that
+    step with its ConvergenceError, counted as Run.step counts it."""
+    from athena_ros.bench import CASES
+    from athena_ros.model import kernel
+    from athena_ros.run import Run
+
+    scenario, command = CASES[case](60)
+    dt = scenario.solver.dt
+    one, other = Engine(scenario), Engine(scenario)
+    by_step, by_run = Run(one, output_interval=7 * dt), Run(other, output_interval=7 * dt)
+    m = 20
+    position = np.full(m, math.nan)
+    velocity = np.full(m, math.nan if command.velocity is None else command.velocity)
+    rotary = np.full(m, 0.0 if command.rotary_speed is None else command.rotary_speed)
+    record = np.zeros((m, kernel.REC_COLUMNS))
+    results = []
+    for block in range(6):
+        if block == 4:  # a non-finite state: the next step diverges
+            for engine in (one, other):
+                engine._nodes[kernel.R_U + engine._index[kernel.I_RING_U], 30] = math.nan
+        result = by_run.advance(dt, position, velocity, rotary, record)
+        assert result is not None
+        for _ in range(by_run.advanced):
+            expected = by_step.step(dt, command, time=(by_step.steps + 1) * dt)
+        assert result.time == expected.time == by_run.time == by_step.time
+        assert (result.iterations, result.converged, result.due) == (expected.iterations, expected.converged,
+                                                                     expected.due)
+        assert (result.error is None) == (expected.error is None)
+        assert replace(by_run.statistics, step_wall_time=0.0) == replace(by_step.statistics, step_wall_time=0.0)
+        results.append(result)
+        if result.error is not None:
+            break
+    assert [r.due for r in results[:4]] == [True] * 4  # each run ended at its output (every 7th step)
+    assert results[-1].error is not None and "diverged" in str(results[-1].error)
+    assert by_run.advanced == 1  # the run that diverged ended at the bad step
