@@ -1023,15 +1023,21 @@ def hole_bottom(nodes: FloatArray, s: FloatArray, u_bottom: float, t: float) -> 
     return False
 
 
-@numba.njit(cache=True, nogil=True, **NO_NRT, fastmath={"reassoc", "nsz"})  # a max reduction: vectorised
+@numba.njit(cache=True, nogil=True, **NO_NRT)
 def geometry_due(nodes: FloatArray, s: FloatArray, u: FloatArray) -> None:
     """``S_GEO_DUE = max_i |u_i − u_ref,i| > P_GEO_LIMIT``: some node has moved far enough since the last
     geometry refresh for the engine to refresh it (geometry_update.py "The refresh rule"); one pass, no branch."""
-    ref = nodes[R_GEO_REF]
-    moved = 0.0
+    s[S_GEO_DUE] = 1.0 if _count_beyond(u, nodes[R_GEO_REF], s[P_GEO_LIMIT]) > 0.0 else 0.0
+
+
+@numba.njit(cache=True, nogil=True, **NO_NRT, fastmath={"reassoc", "nsz"})  # a sum of counts: vectorised
+def _count_beyond(u: FloatArray, ref: FloatArray, limit: float) -> float:
+    """How many ``|u_i − ref_i| > limit``: more than none exactly when ``max_i |u_i − ref_i| > limit`` (limit ≥ 0;
+    none for a NaN limit).  A count, not the max: numba's ``max`` (NaN-aware selects) stays scalar."""
+    count = 0.0
     for i in range(u.size):
-        moved = max(moved, abs(u[i] - ref[i]))
-    s[S_GEO_DUE] = 1.0 if moved > s[P_GEO_LIMIT] else 0.0
+        count += 1.0 if abs(u[i] - ref[i]) > limit else 0.0
+    return count
 
 
 @numba.njit(cache=True, nogil=True, **NO_NRT)
@@ -2091,24 +2097,34 @@ def iterate_fast(nodes: FloatArray, slots: FloatArray, extra: FloatArray, index:
     return iterations, converged, row_u, row_t
 
 
-@numba.njit(cache=True, nogil=True, **NO_NRT, fastmath=FAST_MATH, error_model="numpy")
+@numba.njit(cache=True, nogil=True, **NO_NRT)
 def directions_fast(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: FloatArray, u1: FloatArray,
                     th1: FloatArray, dt: float) -> tuple[float, float]:
     """Sliding nodes take their direction of motion ``(Δu, Δθ·r)/|·|``; returns (how many would stick, how many are stuck).
 
-    One pass: the directions, the friction rows of :func:`friction_rows` for them,
-    the count of the stuck nodes (S_NSTUCK of the next step) and that of the sliding
-    nodes in contact slower than the sticking velocity (two-point difference,
-    ``|Δ| < v_stick·dt``), which :func:`stick_slow_nodes` then sticks (|Δ| is left
-    in R_NSCR for it).  ``error_model="numpy"``: the one
-    division is by a positive |Δ| (selected away elsewhere), so no zero check is
-    needed, and none blocks the vectoriser.
+    One pass (:func:`_directions_rows`): the directions, the friction rows of
+    :func:`friction_rows` for them, the count of the stuck nodes (S_NSTUCK of the
+    next step) and that of the sliding nodes in contact slower than the sticking
+    velocity (two-point difference, ``|Δ| < v_stick·dt``), which
+    :func:`stick_slow_nodes` then sticks (|Δ| is left in R_NSCR for it).
     """
-    stuck, d_ax, d_tan, normal = nodes[R_STUCK], nodes[R_DIR_AX], nodes[R_DIR_TAN], nodes[R_NORMAL]
-    ra, fa, ft = nodes[R_RA], nodes[R_FC_A], nodes[R_FC_T]
-    scratch = nodes[R_NSCR]
-    limit = s[P_VSTICK] * dt
-    floor = s[P_CONTACT_FLOOR]
+    return _directions_rows(nodes[R_STUCK], nodes[R_DIR_AX], nodes[R_DIR_TAN], nodes[R_NORMAL], nodes[R_RA],
+                            nodes[R_FC_A], nodes[R_FC_T], nodes[R_NSCR], u, theta, u1, th1,
+                            s[P_VSTICK] * dt, s[P_CONTACT_FLOOR])
+
+
+@numba.njit(cache=True, nogil=True, **NO_NRT, fastmath=FAST_MATH, error_model="numpy")
+def _directions_rows(stuck: FloatArray, d_ax: FloatArray, d_tan: FloatArray, normal: FloatArray, ra: FloatArray,
+                     fa: FloatArray, ft: FloatArray, size_out: FloatArray, u: FloatArray, theta: FloatArray,
+                     u1: FloatArray, th1: FloatArray, limit: float, floor: float) -> tuple[float, float]:
+    """The loop of :func:`directions_fast`, on rows passed in (see "Rows as arguments" above).
+
+    Per node: ``Δ = (u − u₁, (θ − θ₁)·r·active)``, ``|Δ|`` into ``size_out``; a
+    sliding node with ``|Δ| > 0`` takes ``d = Δ/|Δ|`` (one reciprocal, two
+    products), then ``f_a = (1 − stuck)·d_ax``, ``f_t = (1 − stuck)·r·active·d_tan``.
+    ``error_model="numpy"``: the one division is by a positive |Δ| (selected away
+    elsewhere), so no zero check is needed, and none blocks the vectoriser.
+    """
     count = 0.0
     held = 0.0
     for i in range(u.size):
@@ -2116,7 +2132,7 @@ def directions_fast(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: Floa
         da = u[i] - u1[i]
         dtn = (theta[i] - th1[i]) * ra[i]
         size = math.sqrt(da * da + dtn * dtn)
-        scratch[i] = size
+        size_out[i] = size
         sliding = stuck[i] == 0.0
         new = sliding & (size > 0.0)
         inverse = 1.0 / size if new else 0.0
