@@ -86,8 +86,14 @@ Compilation (both paths): no NRT (:data:`NO_NRT`: reference counting of array
 views was most of a small step's cost); substitution loops index with unsigned
 integers (no wrap-around fix for indices counted down); loops keep each pass's
 reads and writes at the same index where they must vectorise (a pass that writes
-``tension[e]`` while reading ``u[e + 1]`` of the same buffer does not).  How the
-fast step was measured and what each change bought: docs/performance.md.
+``tension[e]`` while reading ``u[e + 1]`` of the same buffer does not).  Rows as
+arguments: a loop that writes back rows it also reads (the sliding directions, kept
+where a node does not slide) takes them as arguments of a loop function
+(:func:`_directions_rows`), not as ``nodes[R_*]`` views made inside it: LLVM vectorises
+both, but the one on views of ``nodes`` ran at the speed of its scalar copy (4× slower,
+measured).  Reductions are sums of counts, never numba's ``max``/``min`` (NaN-aware
+selects that stay scalar).  How the fast step was measured and what each change
+bought: docs/performance.md.
 """
 
 from __future__ import annotations
@@ -2117,7 +2123,7 @@ def directions_fast(nodes: FloatArray, s: FloatArray, u: FloatArray, theta: Floa
 def _directions_rows(stuck: FloatArray, d_ax: FloatArray, d_tan: FloatArray, normal: FloatArray, ra: FloatArray,
                      fa: FloatArray, ft: FloatArray, size_out: FloatArray, u: FloatArray, theta: FloatArray,
                      u1: FloatArray, th1: FloatArray, limit: float, floor: float) -> tuple[float, float]:
-    """The loop of :func:`directions_fast`, on rows passed in (see "Rows as arguments" above).
+    """The loop of :func:`directions_fast`, on rows passed in (module docstring, "Rows as arguments").
 
     Per node: ``Δ = (u − u₁, (θ − θ₁)·r·active)``, ``|Δ|`` into ``size_out``; a
     sliding node with ``|Δ| > 0`` takes ``d = Δ/|Δ|`` (one reciprocal, two
