@@ -59,6 +59,8 @@ from athena_ros.twin.topics import TopicSpec
 if TYPE_CHECKING:
     from athena_ros.twin.core import TwinCore, TwinSettings
 
+#: s a worker process is given to act on SIGTERM (then SIGKILL) when the forecast closes.
+WORKER_STOP_S = 5.0
 #: Defaults of the node's ``forecast_rate`` (Hz; 0 = off) and ``forecast_horizon`` (s) parameters.
 DEFAULT_RATE = 1.0
 DEFAULT_HORIZON = 30.0
@@ -580,8 +582,21 @@ class LiveForecast:
         return True
 
     def close(self) -> None:
-        """Stop the worker (a forecast still running is abandoned)."""
+        """Stop the worker now (a forecast still running, or the worker's warm-up, is abandoned).
+
+        ProcessPoolExecutor has no terminate before Python 3.14, and its exit handler waits for the job
+        at hand: the node's process did not end until its worker had finished the warm-up compile (24-54 s
+        after SIGINT on a loaded 2-core machine, past the tests' 20 s stop).  The worker process is
+        stopped by hand, as the calibration worker's is (twin/calibration.py)."""
+        processes = list((getattr(self._pool, "_processes", None) or {}).values())
         self._pool.shutdown(wait=False, cancel_futures=True)
+        for process in processes:
+            process.terminate()
+        for process in processes:
+            process.join(WORKER_STOP_S)
+            if process.is_alive():  # SIGTERM not acted on in time
+                process.kill()
+                process.join(WORKER_STOP_S)
 
 
 def series_layout_label(step: float) -> str:
