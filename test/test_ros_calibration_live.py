@@ -254,9 +254,10 @@ def test_timing_finite_model_follows_the_bag_clock(run: dict[str, Any]) -> None:
         # lag_s is taken against the clock less input_delay: −input_delay while the clock stands at the start
         assert math.isfinite(float(row["lag_s"])) and float(row["lag_s"]) >= -INPUT_DELAY - 1e-9, row
     for stamp, row in rows:
-        # the model is never ahead of the clock less input_delay (it takes each input at its stamp) ...
+        # the model is never ahead of the clock less input_delay (it takes each input at its stamp), nor
+        # of its start (a status of the first tick: model time 0 at the clock it started at) ...
         clock = (stamp - run["start"]) / NS
-        assert float(row["model_time_s"]) <= clock - INPUT_DELAY + 1e-6, (clock, row)
+        assert float(row["model_time_s"]) <= max(clock - INPUT_DELAY, 0.0) + 1e-6, (clock, row)
         # ... and never further behind than the overrun policy allows: it never had to skip
         assert float(row["lag_max_s"]) < MAX_LAG and float(row["lag_s"]) < MAX_LAG, row
         assert row["overruns"] == "0" and float(row["skipped_time_s"]) == 0.0, row

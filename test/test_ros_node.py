@@ -252,9 +252,13 @@ def _first_above(series: list[tuple[float, float]], level: float) -> float:
 
 
 def _recorded_twin(domain: int, tmp: Path, scenario: str) -> TwinProcess:
-    """A twin in wall time that records its outputs (model-stamped) into ``tmp/runs``."""
+    """A twin in wall time that records its outputs (model-stamped) into ``tmp/runs``.
+
+    max_lag 60 s: a loaded machine delays the model but never makes it skip; a skip (max_lag 0.5 s by
+    default) would add its skipped time to the stamps between the hook-load and the bottom steps
+    (a CI run measured L/C as 1.16 s)."""
     values = {"scenario": SCENARIOS / scenario, "dt": 0.001, "publish_rate": 1 / SAMPLE, "record": True,
-              "record_dir": tmp / "runs"}
+              "record_dir": tmp / "runs", "max_lag": 60.0}
     return TwinProcess(domain, values, log=tmp / "twin.log")
 
 

@@ -22,7 +22,7 @@ from rosbags.rosbag2.errors import ReaderError
 from athena_ros import bag as bags
 from athena_ros.bag_repair import repair_bag
 from athena_ros.replay import replay_bag
-from athena_ros.ros.testing import RosPeer, TwinProcess, ros_environment
+from athena_ros.ros.testing import RosPeer, TwinProcess, diagnostic_values, ros_environment
 from athena_ros.scenario import load_scenario
 from athena_ros.twin import params, topics
 from athena_ros.twin.core import TwinSettings
@@ -73,7 +73,21 @@ class LiveRun:
             peer.wait_until(lambda: player.poll() is not None, 90.0, "athena play to finish")
             self.player_rc = player.returncode
             self.player_output = player.communicate()[0]
-            peer.wait_until(lambda: len(self.samples) >= LIVE_SAMPLES, 60.0, f"{LIVE_SAMPLES} output samples")
+            diagnostics = peer.received[topics.DIAGNOSTICS.name]
+
+            def stepped_to_the_end() -> bool:
+                """The model at the stopped clock less input_delay, by its own timing status (every 1 s of
+                steady time): a count of samples received over DDS can stay short for good on a loaded
+                machine (a reliable keep-last-10 writer replaces samples a slow reader has not taken), while
+                the recorded bag, which the tests read, has them all."""
+                for _, msg in reversed(diagnostics):
+                    found = diagnostic_values(msg, "athena_twin: timing")
+                    if found is not None and "model_time_s" in found:
+                        return float(found["model_time_s"]) >= (LIVE_SAMPLES - 1) / 100 - 1e-6
+                return False
+
+            peer.wait_until(lambda: len(self.samples) >= LIVE_SAMPLES or stepped_to_the_end(), 60.0,
+                            f"{LIVE_SAMPLES} output samples (model time {(LIVE_SAMPLES - 1) / 100:g} s)")
             self.twin_rc = twin.stop(signal.SIGINT)
             self.output = twin.output()
         self.bag = _only_bag(self.record_dir)
