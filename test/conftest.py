@@ -10,6 +10,7 @@ through the exact constants of :mod:`athena_ros.model.si`.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -35,6 +36,46 @@ from athena_ros.model.config import (
 from athena_ros.scenario import load_scenario
 
 REPO = Path(__file__).resolve().parents[1]
+
+
+# --- running under pytest-xdist (scripts/test.sh: ``-n 2 --dist loadfile``) ----------------------------
+#: The ROS domain ids domain_coordinator hands out (1 … 100), shared out between the xdist workers.
+_DOMAINS = 100
+
+
+def _worker_domains() -> None:
+    """Give this xdist worker its own slice of domain_coordinator's domain ids.
+
+    domain_coordinator reserves a domain across processes (a bound port) only while a test is inside
+    its ``with domain_id()``; in a slice of its own a worker never meets the other worker's twins,
+    even those still shutting down after their test has let go of the domain.  Outside xdist
+    (one process) the selector is left as it is.
+    """
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "")
+    count = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1") or 1)
+    if not worker.startswith("gw") or count < 2:
+        return
+    try:
+        import domain_coordinator.impl as impl
+    except ImportError:  # no ROS wheels: the ros tests fail on their own imports
+        return
+    span = _DOMAINS // count
+    first = 1 + int(worker[2:]) % count * span
+
+    class WorkerSelector:
+        def __init__(self) -> None:
+            self._value = 0
+
+        def __call__(self) -> int:
+            value = first + self._value % span
+            self._value += 1
+            return value
+
+    impl.default_selector = WorkerSelector  # type: ignore[assignment]
+
+
+_worker_domains()
+
 SCENARIO_DIR = REPO / "config" / "scenarios"
 
 FOOT = si.FOOT
