@@ -69,6 +69,7 @@ from athena_ros.model import si  # noqa: E402
 from athena_ros.ros.testing import RosPeer, TwinProcess, diagnostic_values  # noqa: E402
 from athena_ros.twin import topics  # noqa: E402
 from athena_ros.twin.forecast import DEFAULT_HORIZON, DEFAULT_RATE  # noqa: E402
+from athena_ros.twin.params import DEFAULT_TICK_RATE  # noqa: E402
 
 WELL = ROOT / "config" / "bags" / "jarring_stuck_fish.yaml"  # the jarring from t = 0 (the demo runs in first)
 TRIP = ROOT / "config" / "bags" / "calibration_trip.yaml"
@@ -167,7 +168,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=30.0, help="measured run length, s (default 30)")
     parser.add_argument("--dt", type=float, default=0.001, help="model step, s (default 0.001)")
-    parser.add_argument("--tick-rate", type=float, default=250.0, help="node tick rate, Hz (default 250)")
+    parser.add_argument("--tick-rate", type=float, default=DEFAULT_TICK_RATE,
+                        help=f"node tick rate, Hz (default {DEFAULT_TICK_RATE:g}, the node's)")
     parser.add_argument("--tick-priority", type=int, default=0,
                         help="the node's tick_priority (SCHED_FIFO priority of its tick thread; default 0: normal)")
     parser.add_argument("--elements", type=int, default=None,

@@ -8,7 +8,7 @@ athena_twin:
     scenario: config/scenarios/cable_pickup_stuck_tool.yaml   # well, string, friction, solver (motion ignored)
     dt: 0.001                # model step, s (read-only; 0 = the scenario's solver.dt), [0, 0.05]
     publish_rate: 50.0       # output samples per second of model time, Hz, [0.1, 1000]
-    tick_rate: 250.0         # how often the model is advanced to the clock, Hz, [1, 2000]
+    tick_rate: 100.0         # how often the model is advanced to the clock, Hz, [1, 2000]
     downhole_probe: ""       # probe for downhole/tension; "" = top of the first tool/jar/fish section
     input_timeout: 1.0       # s: older input is stale (WARN; ERROR at 5x), [0.01, 3600]
     max_lag: 0.5             # s: lag beyond which the model skips ahead (overrun), [0.01, 60], >= 5/tick_rate + 2 dt

@@ -15,6 +15,8 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+import pytest
+
 from athena_ros.model import si
 from athena_ros.model.config import (
     STEEL,
@@ -75,6 +77,18 @@ def _worker_domains() -> None:
 
 
 _worker_domains()
+
+#: The longest test files (their module fixtures start twin processes or record long runs), first: with
+#: ``--dist loadfile`` xdist hands out files in collection order, and a long file collected last kept
+#: one worker busy ~1.5 min after the other had finished (durations of a clean-clone run, 2026-12-25).
+LONG_FILES = ("test_ros_stamped.py", "test_ros_calibration_live.py", "test_golden.py", "test_ros_moving.py",
+              "test_geometry_follow.py", "test_ros_replay.py", "test_ros_forecast.py", "test_fuzz.py")
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """The :data:`LONG_FILES` first, in that order; the rest keep theirs (a stable sort)."""
+    rank = {name: k for k, name in enumerate(LONG_FILES)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(LONG_FILES)))
 
 SCENARIO_DIR = REPO / "config" / "scenarios"
 

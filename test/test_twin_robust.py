@@ -407,8 +407,8 @@ def test_max_lag_below_a_few_ticks_is_refused() -> None:
     At 250 Hz and dt 1 ms the least max_lag is 5 × 4 ms + 2 ms = 22 ms."""
     scenario = live(PICKUP_WELL)
     with pytest.raises(InputError, match=r"max_lag = 0.021 s is below 5 tick periods \+ 2 dt = 0.022 s"):
-        params.settings_from(_values(max_lag=0.021, dt=0.001), scenario)
-    assert params.settings_from(_values(max_lag=0.022, dt=0.001), scenario).max_lag == 0.022
+        params.settings_from(_values(max_lag=0.021, dt=0.001, tick_rate=250.0), scenario)
+    assert params.settings_from(_values(max_lag=0.022, dt=0.001, tick_rate=250.0), scenario).max_lag == 0.022
     with pytest.raises(InputError, match="max_lag = 0.5 s is below"):
         params.settings_from(_values(max_lag=0.5, tick_rate=1.0, dt=0.001), scenario)
     with pytest.raises(InputError, match="max_lag must be at least 2 dt"):

@@ -83,6 +83,13 @@ def _default(name: str) -> float:
     assert isinstance(value, (int, float)), name
     return float(value)
 
+#: The tick rate, Hz: ten 1 ms steps a tick.  Each wake-up of the tick thread costs ~0.3 ms of CPU beyond
+#: its steps on this class of machine (caches and the core cold after the 4 ms sleep: a tick of four
+#: steps at 1,000 elements costs ~0.45 ms in the node against ~0.08 ms in a hot loop), so 250 Hz took
+#: 0.24–0.26 of a core and 100 Hz takes 0.17–0.19, with the same p99 tick lag (bench/bench_twin.py,
+#: docs/ros.md "Bench").  Samples are published at ``publish_rate`` (50 Hz) either way; a sample is
+#: sent at most one tick period (10 ms) after the model reaches it.
+DEFAULT_TICK_RATE = 100.0
 #: ``max_lag`` must cover this many tick periods (+ 2 dt): after a tick the lag is about one period.
 MIN_LAG_TICKS = 5
 #: Names the node accepts besides :data:`PARAMS` (rclpy's own).
@@ -96,7 +103,7 @@ PARAMS: tuple[ParamSpec, ...] = (
     ParamSpec(name="publish_rate", kind=float, default=1.0 / _default("publish_interval"),
                unit="Hz", low=0.1, high=1000.0, read_only=False,
               description="output samples per second of model time"),
-    ParamSpec(name="tick_rate", kind=float, default=250.0, unit="Hz", low=1.0, high=2000.0,
+    ParamSpec(name="tick_rate", kind=float, default=DEFAULT_TICK_RATE, unit="Hz", low=1.0, high=2000.0,
               description="how often the node advances the model to the clock"),
     ParamSpec(name="tick_priority", kind=int, default=0, low=0, high=99,
               description="real-time (SCHED_FIFO) priority of the tick thread, 1-99, so that a loaded machine "
