@@ -25,7 +25,7 @@ from athena_ros.twin.core import InputKind, TwinCore, TwinSettings
 ROOT = Path(__file__).resolve().parents[1]
 TRIP = ROOT / "config" / "bags" / "calibration_trip.yaml"
 BAG = ROOT / "config" / "bags" / "calibration_trip"
-#: Seconds the closed worker process may take to be seen ended (calibration.WORKER_STOP_S is 5).
+#: Seconds the closed worker process may take to be seen ended (twin.workers.WORKER_STOP_S is 5).
 STOP_WITHIN_S = 15.0
 KINDS = {"/surface/winch/velocity": InputKind.WINCH_VELOCITY, "/surface/top_drive/speed": InputKind.TOP_DRIVE_SPEED,
          "/surface/hookload": InputKind.HOOKLOAD, "/surface/torque": InputKind.TORQUE}

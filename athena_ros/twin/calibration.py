@@ -82,6 +82,7 @@ from athena_ros import limits
 from athena_ros.errors import InputError
 from athena_ros.model.config import FrictionSpec, Scenario
 from athena_ros.twin.diagnostics import DiagnosticEntry
+from athena_ros.twin.workers import stop_pool
 
 if TYPE_CHECKING:
     from athena_ros.model.engine import Engine
@@ -102,8 +103,6 @@ SENSORS = ("linear", "offset")
 WORKERS = ("process", "thread")
 #: CPU niceness of the refit's worker process (the live loop keeps its priority; as the forecast's worker).
 WORKER_NICE = 10
-#: Seconds to wait for the worker process to end after it was told to stop (close).
-WORKER_STOP_S = 5.0
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -301,15 +300,7 @@ class LiveCalibrator:
         pool, self._pool, self._job, self._warm = self._pool, None, None, None
         if pool is None:
             return
-        processes = list((getattr(pool, "_processes", None) or {}).values())
-        pool.shutdown(wait=False, cancel_futures=True)
-        for process in processes:
-            process.terminate()
-        for process in processes:
-            process.join(WORKER_STOP_S)
-            if process.is_alive():  # SIGTERM not acted on in time (a niced process on a loaded machine)
-                process.kill()
-                process.join(WORKER_STOP_S)
+        stop_pool(pool)  # twin/workers.py
 
     def diagnostic(self) -> DiagnosticEntry:
         """``athena_twin: calibration``: the last estimate; WARN after a failed refit until the next estimate."""

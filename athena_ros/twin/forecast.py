@@ -55,12 +55,11 @@ from athena_ros.model.config import Scenario, SectionKind
 from athena_ros.model.engine import Engine, Event, SurfaceCommand
 from athena_ros.twin import topics
 from athena_ros.twin.topics import TopicSpec
+from athena_ros.twin.workers import stop_pool
 
 if TYPE_CHECKING:
     from athena_ros.twin.core import TwinCore, TwinSettings
 
-#: s a worker process is given to act on SIGTERM (then SIGKILL) when the forecast closes.
-WORKER_STOP_S = 5.0
 #: Defaults of the node's ``forecast_rate`` (Hz; 0 = off) and ``forecast_horizon`` (s) parameters.
 DEFAULT_RATE = 1.0
 DEFAULT_HORIZON = 30.0
@@ -587,16 +586,8 @@ class LiveForecast:
         ProcessPoolExecutor has no terminate before Python 3.14, and its exit handler waits for the job
         at hand: the node's process did not end until its worker had finished the warm-up compile (24-54 s
         after SIGINT on a loaded 2-core machine, past the tests' 20 s stop).  The worker process is
-        stopped by hand, as the calibration worker's is (twin/calibration.py)."""
-        processes = list((getattr(self._pool, "_processes", None) or {}).values())
-        self._pool.shutdown(wait=False, cancel_futures=True)
-        for process in processes:
-            process.terminate()
-        for process in processes:
-            process.join(WORKER_STOP_S)
-            if process.is_alive():  # SIGTERM not acted on in time
-                process.kill()
-                process.join(WORKER_STOP_S)
+        stopped by hand, as the calibration worker's is (twin/workers.py)."""
+        stop_pool(self._pool)
 
 
 def series_layout_label(step: float) -> str:
