@@ -68,6 +68,15 @@ class Cadence:
         """Model time of the next output, s."""
         return self._count * self.interval
 
+    def steps_to_due(self, steps: int, dt: float, most: int) -> int:
+        """How many of the next ``most`` fixed steps of ``dt`` (the k-th ending at ``(steps + k)·dt``) to
+        take up to and including the first with an output due (``most`` if none is), by :meth:`due`'s rule."""
+        due_at = self.next_time - CADENCE_TOLERANCE * dt
+        for k in range(1, most + 1):
+            if (steps + k) * dt >= due_at:
+                return k
+        return most
+
     def due(self, t: float, dt: float, *, final: bool = False) -> bool:
         """Whether the step ending at ``t`` (of length ``dt``) produces an output; ``final``: the run's last."""
         slack = CADENCE_TOLERANCE * dt
@@ -255,13 +264,8 @@ class Run:
         diverged is the last, with its ``error``, as :meth:`step` returns it.
         """
         stats = self.statistics
-        steps, slack = stats.steps, CADENCE_TOLERANCE * dt
-        due_at = self.cadence.next_time - slack
-        m = len(position)
-        for k in range(m):  # the output cadence: stop at the first step with an output due
-            if (steps + k + 1) * dt >= due_at:
-                m = k + 1
-                break
+        steps = stats.steps
+        m = self.cadence.steps_to_due(steps, dt, len(position))
         wall = wallclock.perf_counter()
         error: ConvergenceError | None = None
         self.refused = None

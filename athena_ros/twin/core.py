@@ -462,7 +462,7 @@ class TwinCore:
         self._run_buffers = (np.empty(MAX_RUN_STEPS), np.empty(MAX_RUN_STEPS), np.empty(MAX_RUN_STEPS),
                              np.zeros((MAX_RUN_STEPS, kernel.REC_COLUMNS)))
         #: :meth:`_screen_arrays`' cache and what it was built from (the mesh's breaking loads, the settings).
-        self._screen_key: tuple[int, float, float | None] | None = None
+        self._screen_key: tuple[float, float | None] | None = None
         self._screen_cache: tuple[np.ndarray, np.ndarray] | None = None
         self.breaking_load = element_breaking_load(self.engine)
         self._inverse_breaking = 1.0 / self.breaking_load
@@ -1013,14 +1013,18 @@ class TwinCore:
             self._took(self._pulled_out(refused, command))
         return True
 
+    def _screen_fits(self, elements: int) -> bool:
+        """Whether the screen's arrays (:meth:`_screen_setup`) are those of a mesh of ``elements``."""
+        return (elements == self._inverse_breaking.shape[0] and self._screen_end <= elements
+                and self._screen_cablehead <= elements)
+
     def _screen_arrays(self) -> tuple[np.ndarray, np.ndarray] | None:
-        """kernel.screen_step's arrays for the current mesh and settings (cached; None: no screen, the
-        mesh is not the one the screen was set up for)."""
-        n = self.engine.n_nodes - 1
-        if n != self._inverse_breaking.shape[0] or self._screen_end > n or self._screen_cablehead > n:
+        """kernel.screen_step's arrays for the current mesh and settings (cached until :meth:`_screen_setup`
+        or new settings; None: no screen, the mesh is not the one the screen was set up for)."""
+        if not self._screen_fits(self.engine.n_nodes - 1):
             return None
         swl = self.settings.safe_working_load
-        key = (id(self._inverse_breaking), self.settings.breaking_load_factor, swl)
+        key = (self.settings.breaking_load_factor, swl)
         if self._screen_key != key:
             sections = self._makeup_limit.size
             screen_i = np.concatenate([[self._screen_cablehead, sections], self._makeup_first,
@@ -1132,8 +1136,7 @@ class TwinCore:
         """True when :func:`fastcheck.screen` finds nothing to report on this step (``load_ratio`` is set);
         False: run the full checks (:meth:`_implausible`, :meth:`_check_loads`), which decide."""
         n = tension.shape[0]
-        if n != self._inverse_breaking.shape[0] or torque.shape[0] != n or self._screen_end > n \
-                or self._screen_cablehead > n:
+        if torque.shape[0] != n or not self._screen_fits(n):
             return False  # not the mesh the screen was set up for: the full checks
         swl = self.settings.safe_working_load
         bits, ratio = fastcheck.screen(tension, torque, self.engine.hookload, self._inverse_breaking,
