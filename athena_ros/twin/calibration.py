@@ -30,7 +30,7 @@ The refit runs in the background in the live node and inline in ``athena
 replay`` (``background=False``: deterministic, the estimate lands at the model
 time the refit was started).  In the background, ``worker="process"`` (the
 default) runs it in one worker process at a lower CPU priority
-(:data:`WORKER_NICE`, as the forecast's worker: twin/forecast.py), started at
+(``workers.WORKER_NICE``, as the forecast's worker: twin/workers.py), started at
 the model's start and warmed up with a trial core's steps (its compiled kernels
 loaded before the first window is due; a refit due sooner waits behind it, in
 the pool's queue); the window's start state and inputs are
@@ -63,7 +63,6 @@ trip) keeps it small.
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import math
 import threading
@@ -82,7 +81,7 @@ from athena_ros import limits
 from athena_ros.errors import InputError
 from athena_ros.model.config import FrictionSpec, Scenario
 from athena_ros.twin.diagnostics import DiagnosticEntry
-from athena_ros.twin.workers import stop_pool
+from athena_ros.twin.workers import stop_pool, worker_setup
 
 if TYPE_CHECKING:
     from athena_ros.model.engine import Engine
@@ -101,8 +100,6 @@ MAD_TO_SIGMA = 1.4826
 SENSORS = ("linear", "offset")
 #: Where a background refit runs (``LiveCalibrator.worker``, module docstring).
 WORKERS = ("process", "thread")
-#: CPU niceness of the refit's worker process (the live loop keeps its priority; as the forecast's worker).
-WORKER_NICE = 10
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -352,7 +349,7 @@ class LiveCalibrator:
         if self._closed or self._pool is not None:
             return
         self._pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"),
-                                         initializer=_worker_setup)
+                                         initializer=worker_setup)
         self._warm = self._pool.submit(warm_up, self.scenario, self.make_core)
 
     def _start(self, window: _Window) -> None:
@@ -426,17 +423,6 @@ class LiveCalibrator:
             self.estimates += 1
             self.last = estimate
             self.last_problem = ""
-
-
-def _worker_setup() -> None:
-    """In the refit's worker process: a lower CPU priority, and Ctrl-C (sent to the whole process group)
-    left to the node, which stops the worker itself."""
-    import os
-    import signal
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    with contextlib.suppress(OSError):
-        os.nice(WORKER_NICE)
 
 
 def warm_up(scenario: Scenario, make_core: CoreFactory) -> None:

@@ -37,7 +37,6 @@ Assumptions about the surface (the offline verb offers all three; the node uses 
 
 from __future__ import annotations
 
-import contextlib
 import math
 import time as wallclock
 from collections.abc import Callable, Iterable, Mapping, Sequence
@@ -55,7 +54,7 @@ from athena_ros.model.config import Scenario, SectionKind
 from athena_ros.model.engine import Engine, Event, SurfaceCommand
 from athena_ros.twin import topics
 from athena_ros.twin.topics import TopicSpec
-from athena_ros.twin.workers import stop_pool
+from athena_ros.twin.workers import stop_pool, worker_setup
 
 if TYPE_CHECKING:
     from athena_ros.twin.core import TwinCore, TwinSettings
@@ -439,21 +438,6 @@ def forecast_messages(result: ForecastResult, make: ForecastMessages) -> list[tu
     ]
 
 
-#: Nice increment of the forecast's worker process: the live node's own threads get the CPU first.
-WORKER_NICE = 10
-
-
-def _worker_setup() -> None:
-    """In the forecast's worker process: a lower CPU priority, and Ctrl-C (sent to the whole process
-    group) left to the node, which stops the worker itself."""
-    import os
-    import signal
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    with contextlib.suppress(OSError):
-        os.nice(WORKER_NICE)
-
-
 def warm_up(scenario: Scenario, dt: float) -> None:
     """First job of a worker process: one step of the scenario's engine, so that the compiled kernel is
     loaded (or compiled) before the first forecast, not during it."""
@@ -480,7 +464,7 @@ class LiveForecast:
     of its clock.
 
     ``worker``: ``"process"`` (the node's default) runs the forecasts in one worker process at a
-    lower CPU priority (:data:`WORKER_NICE`; the fork is pickled to it, ~0.5 MB and a few ms for
+    lower CPU priority (``workers.WORKER_NICE``; the fork is pickled to it, ~0.5 MB and a few ms for
     1,000 elements, in the pool's own feeder thread): the live loop shares neither the GIL nor, on a
     busy machine, its CPU priority with the forecast.  ``"thread"`` runs them in a thread of this
     process (the kernel is ``nogil``, but the forecaster's Python between steps holds the GIL, and a
@@ -515,7 +499,7 @@ class LiveForecast:
             import multiprocessing
 
             self._pool: Executor = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("spawn"),
-                                                       initializer=_worker_setup)
+                                                       initializer=worker_setup)
             self._pool.submit(warm_up, scenario, self.dt)  # queued before the first forecast
         else:
             self._pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="athena-forecast")
