@@ -36,7 +36,7 @@ rosbag2_bagfile_information:
       offered_qos_profiles:
       - history: keep_last
         depth: 10
-        reliability: reliable
+        reliability: best_effort
         durability: volatile
         deadline:
           sec: 9223372036
