@@ -1,4 +1,4 @@
-"""``athena play --ros-args`` over real DDS (Fast DDS, a domain of its own): namespace and remapping.
+"""``athena play`` over real DDS (Fast DDS, a domain of its own): namespace and remapping, the end of ``/clock``.
 
 The player runs as its own process (``python -m athena_ros.ros.player``); a peer on a private context
 subscribes to the names the arguments should give and waits on graph conditions and message counts,
@@ -95,6 +95,34 @@ def test_athena_play_passes_ros_args_through(capsys: pytest.CaptureFixture[str])
     assert athena(["play", str(PICKUP), "--no-clock", "--wait", "0", "--ros-args", "-r", "no_separator"]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "a remapping is FROM:=TO" in err
+
+
+def test_the_last_clock_is_held_at_the_end(domain: int) -> None:
+    """The bag's last time goes out on ``/clock`` again and again at the end (player.END_HOLD), so that a
+    best-effort reader that lost it still gets it (a sim-time twin would otherwise stop short of the end)."""
+    from rclpy.qos import qos_profile_sensor_data
+    from rosgraph_msgs.msg import Clock
+
+    recorded = bags.read_bag(PICKUP)
+    last_ns = max(m.timestamp_ns for m in recorded)
+    with RosPeer(domain) as peer:
+        for spec in topics.ALL_TOPICS:  # the player waits for a subscriber on every topic it plays
+            if spec.bag_name in {m.topic for m in recorded}:
+                peer.subscribe(spec)
+        stamps: list[int] = []
+        peer.node.create_subscription(Clock, "/clock", lambda m: stamps.append(m.clock.sec * bags.NS + m.clock.nanosec),
+                                      qos_profile_sensor_data)
+        player = subprocess.Popen([sys.executable, "-m", "athena_ros.ros.player", str(PICKUP), "--rate", "5",
+                                   "--wait", "60"], env=ros_environment(domain), stdout=subprocess.PIPE,
+                                  stderr=subprocess.STDOUT, text=True)
+        try:
+            peer.wait_until(lambda: player.poll() is not None, 120.0, "athena play to finish")
+        finally:
+            if player.poll() is None:
+                player.kill()
+        assert player.returncode == 0, player.communicate()[0]
+        peer.wait_until(lambda: stamps.count(last_ns) >= 3, 10.0, "the held last /clock")
+    assert max(stamps) == last_ns  # held at the end, never beyond it
 
 
 def test_the_node_splits_its_recording_and_records_its_scenario(domain: int, tmp_path: Path) -> None:

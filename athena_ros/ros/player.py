@@ -7,7 +7,12 @@ time: it is published first, held at the bag's first time for
 ``start_delay`` wall seconds (so a sim-time node pins its model time 0
 there), then at every message time — always *before* the messages of that
 time — and at ``clock_rate`` Hz of bag time in between.  A node stamping
-inputs with its ``/clock`` therefore sees each input at its bag time.
+inputs with its ``/clock`` therefore sees each input at its bag time.  At the
+end the last time is published again for :data:`END_HOLD` wall seconds
+(every :data:`END_HOLD_PERIOD`): a sim-time node takes ``/clock`` best-effort
+(as ROS nodes do), and a lost last ``/clock`` would otherwise leave its model
+short of the bag's end for good (seen on a loaded machine: the twin held
+10 ms before the end, the test waiting for its last samples timed out).
 
 The player waits (up to ``wait`` seconds) until every topic it plays has a
 subscriber, and at the end until reliable subscribers have acknowledged
@@ -48,6 +53,9 @@ NS = bags.NS
 #: Checked arguments (a NaN, infinite, zero, negative or absurd value is refused in one line, exit 2).
 RATE = bounded_float("playback rate", low=1e-3, high=1e4, unit=" × real time")
 CLOCK_RATE = bounded_float("clock rate", low=0.1, high=1e4, unit=" Hz")
+#: Wall seconds the last /clock is published again at the end, and how often (module docstring).
+END_HOLD = 0.25
+END_HOLD_PERIOD = 0.025
 DELAY = bounded_float("wall time", low=0.0, high=86_400.0, unit=" s")
 
 
@@ -251,15 +259,21 @@ def play(bag: str | Path, options: PlayOptions, *, domain_id: int | None = None,
             time.sleep(0.05)
         wall0 = time.monotonic()
         count = 0
+        last_ns = start_ns
         for t_ns, group in events:
             target = wall0 + (t_ns - start_ns) / NS / options.rate
             delay = target - time.monotonic()
             if delay > 0:
                 time.sleep(delay)
             publish_clock(t_ns)
+            last_ns = t_ns
             for m in group:
                 publisher(m.topic, m.msgtype).publish(m.data)
                 count += 1
+        if clock_pub is not None:  # the end held: a best-effort reader that lost the last /clock gets it again
+            for _ in range(round(END_HOLD / END_HOLD_PERIOD)):
+                time.sleep(END_HOLD_PERIOD)
+                publish_clock(last_ns)
         if stream.problem:
             log(f"athena play: warning: {stream.problem}")
         for p in list(publishers.values()) + ([clock_pub] if clock_pub is not None else []):
