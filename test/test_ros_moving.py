@@ -7,8 +7,6 @@ domain, graph conditions and deadlines, no fixed sleeps."""
 from __future__ import annotations
 
 import signal
-import subprocess
-import sys
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -19,7 +17,7 @@ from test_replay_moving import write_run_in
 
 from athena_ros import bag as bags
 from athena_ros.replay import replay_bag
-from athena_ros.ros.testing import RosPeer, TwinProcess, ros_environment
+from athena_ros.ros.testing import RosPeer, TwinProcess
 from athena_ros.scenario import load_scenario
 from athena_ros.simulate import simulate
 from athena_ros.twin import params, topics
@@ -51,13 +49,7 @@ class MovingRun:
             tool = peer.subscribe(topics.DOWNHOLE_MD)
             peer.wait_until(lambda: peer.node.count_subscribers(topics.WINCH_VELOCITY.name) > 0
                             and peer.node.count_subscribers("/clock") > 0, STARTUP, "the twin's subscriptions")
-            player = subprocess.Popen(
-                [sys.executable, "-m", "athena_ros.ros.player", str(self.bag), "--wait", "30"],
-                env=ros_environment(domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-            )
-            peer.wait_until(lambda: player.poll() is not None, 120.0, "athena play to finish")
-            self.player_rc = player.returncode
-            self.player_output = player.communicate()[0]
+            self.player_rc, self.player_output = peer.play(self.bag, "--wait", "30", timeout=120.0)
             peer.wait_until(lambda: len(tool) >= self.expected, 60.0, f"{self.expected} downhole/md samples")
             self.twin_rc = twin.stop(signal.SIGINT)
             self.output = twin.output()

@@ -112,15 +112,8 @@ def test_the_last_clock_is_held_at_the_end(domain: int) -> None:
         stamps: list[int] = []
         peer.node.create_subscription(Clock, "/clock", lambda m: stamps.append(m.clock.sec * bags.NS + m.clock.nanosec),
                                       qos_profile_sensor_data)
-        player = subprocess.Popen([sys.executable, "-m", "athena_ros.ros.player", str(PICKUP), "--rate", "5",
-                                   "--wait", "60"], env=ros_environment(domain), stdout=subprocess.PIPE,
-                                  stderr=subprocess.STDOUT, text=True)
-        try:
-            peer.wait_until(lambda: player.poll() is not None, 120.0, "athena play to finish")
-        finally:
-            if player.poll() is None:
-                player.kill()
-        assert player.returncode == 0, player.communicate()[0]
+        rc, output = peer.play(PICKUP, "--rate", "5", "--wait", "60", timeout=120.0)
+        assert rc == 0, output
         peer.wait_until(lambda: stamps.count(last_ns) >= 3, 10.0, "the held last /clock")
     assert max(stamps) == last_ns  # held at the end, never beyond it
 

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import signal
-import subprocess
-import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -22,7 +20,7 @@ from rosbags.rosbag2.errors import ReaderError
 from athena_ros import bag as bags
 from athena_ros.bag_repair import repair_bag
 from athena_ros.replay import replay_bag
-from athena_ros.ros.testing import RosPeer, TwinProcess, diagnostic_values, ros_environment
+from athena_ros.ros.testing import RosPeer, TwinProcess, diagnostic_values
 from athena_ros.scenario import load_scenario
 from athena_ros.twin import params, topics
 from athena_ros.twin.core import TwinSettings
@@ -66,13 +64,7 @@ class LiveRun:
             peer.subscribe(topics.DIAGNOSTICS)
             peer.wait_until(lambda: peer.node.count_subscribers(topics.WINCH_VELOCITY.name) > 0
                             and peer.node.count_subscribers("/clock") > 0, STARTUP, "the twin's subscriptions")
-            player = subprocess.Popen(
-                [sys.executable, "-m", "athena_ros.ros.player", str(DATA / "cable_pickup"), "--wait", "30"],
-                env=ros_environment(domain), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
-            )
-            peer.wait_until(lambda: player.poll() is not None, 90.0, "athena play to finish")
-            self.player_rc = player.returncode
-            self.player_output = player.communicate()[0]
+            self.player_rc, self.player_output = peer.play(DATA / "cable_pickup", "--wait", "30", timeout=90.0)
             diagnostics = peer.received[topics.DIAGNOSTICS.name]
 
             def stepped_to_the_end() -> bool:

@@ -18,8 +18,6 @@ stamps (``input_delay`` covers the transport).  So the comparison is exact whate
 from __future__ import annotations
 
 import signal
-import subprocess
-import sys
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -30,7 +28,7 @@ from domain_coordinator import domain_id
 
 from athena_ros import bag as bags
 from athena_ros.replay import replay_bag
-from athena_ros.ros.testing import RosPeer, TwinProcess, diagnostic_values, ros_environment
+from athena_ros.ros.testing import RosPeer, TwinProcess, diagnostic_values
 from athena_ros.scenario import load_scenario
 from athena_ros.twin import params, topics
 from athena_ros.twin.core import NS
@@ -66,16 +64,7 @@ class StampedRun:
             self.diagnostics = peer.subscribe(topics.DIAGNOSTICS)
             peer.wait_until(lambda: peer.node.count_subscribers(topics.JOINT_STATES.name) > 0
                             and peer.node.count_subscribers("/clock") > 0, STARTUP, "the twin's subscriptions")
-            player = subprocess.Popen([sys.executable, "-m", "athena_ros.ros.player", str(self.joint_bag),
-                                       "--wait", "30"], env=ros_environment(domain), stdout=subprocess.PIPE,
-                                      stderr=subprocess.STDOUT, text=True)
-            try:
-                peer.wait_until(lambda: player.poll() is not None, 200.0, "athena play to finish")
-            finally:
-                if player.poll() is None:
-                    player.kill()
-            self.player_output = player.communicate()[0]
-            self.player_rc = player.returncode
+            self.player_rc, self.player_output = peer.play(self.joint_bag, "--wait", "30", timeout=200.0)
             # the model steps up to the clock's end less input_delay; wait until it is there
             last = (self.end - delay - self.t0) / NS - 0.0015
 

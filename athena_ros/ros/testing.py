@@ -5,8 +5,8 @@
 * :class:`TwinProcess` — ``python -m athena_ros.ros.node --ros-args ...`` as a
   subprocess, with its output in a log file and stop by signal.
 * :class:`RosPeer` — an rclpy node on its own context in that domain that
-  publishes inputs, records what the twin publishes, and waits on conditions
-  with deadlines (never fixed sleeps).
+  publishes inputs, records what the twin publishes, waits on conditions
+  with deadlines (never fixed sleeps) and runs ``athena play`` to its end.
 """
 
 from __future__ import annotations
@@ -119,6 +119,7 @@ class RosPeer:
         self._rclpy = rclpy
         self.context = Context()
         rclpy.init(context=self.context, domain_id=domain_id, signal_handler_options=SignalHandlerOptions.NO)
+        self.domain_id = domain_id
         self.node = rclpy.create_node(name, context=self.context)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
@@ -134,6 +135,20 @@ class RosPeer:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+    def play(self, bag: Path, *options: str, timeout: float) -> tuple[int, str]:
+        """``athena play BAG OPTIONS...`` as its own process in this peer's domain, the peer spinning until it
+        ends: its exit status and output (AssertionError, the player killed, after ``timeout`` s)."""
+        player = subprocess.Popen([sys.executable, "-m", "athena_ros.ros.player", str(bag), *options],
+                                  env=ros_environment(self.domain_id), stdout=subprocess.PIPE,
+                                  stderr=subprocess.STDOUT, text=True)
+        try:
+            self.wait_until(lambda: player.poll() is not None, timeout, "athena play to finish")
+        finally:
+            if player.poll() is None:
+                player.kill()
+        output = player.communicate()[0]
+        return player.returncode, output
 
     @staticmethod
     def _msg_class(spec: TopicSpec) -> type:
