@@ -8,8 +8,8 @@ Both run their compiled work in a :class:`concurrent.futures.ProcessPoolExecutor
 * the worker exits when the node is gone (:func:`exit_with_parent`).  A node that is killed
   (SIGKILL, the OOM killer, a crash) runs none of its shutdown code, and a worker in the middle of
   a refit would otherwise go on alone, holding a CPU and its memory, and wait for jobs for ever
-  (seen with ``kill -9`` of a node with a forecast running).  The worker watches its parent: when
-  its parent process id changes (it was re-parented), it exits at once.  A poll, not Linux's
+  (seen with ``kill -9`` of a node with a forecast running).  The worker watches its parent: once
+  its parent process id changes (it was re-parented), it exits, within :data:`PARENT_POLL_S`.  A poll, not Linux's
   ``PR_SET_PDEATHSIG``: that signal follows the *thread* that started the worker (the pool starts
   it from whichever thread submits first), and the poll works on every POSIX system.
 
@@ -64,7 +64,7 @@ def worker_setup() -> None:
 def exit_with_parent(period: float = PARENT_POLL_S) -> threading.Thread:
     """Start a daemon thread that ends this process (``os._exit``, status 1) once its parent is gone.
 
-    The parent is the process id this is called with; a process whose parent dies is re-parented (to
+    The parent is this process's parent at the call; a process whose parent dies is re-parented (to
     init or a subreaper), so its parent id changes within ``period`` of the death.  ``os._exit``: the
     job at hand is abandoned and no pool machinery (whose pipes lead to the dead node) is waited for.
     """
