@@ -68,6 +68,7 @@ from rosbags.rosbag2.metadata import dump_qos_v9
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from athena_ros.errors import BagError
+from athena_ros.model.si import NS
 from athena_ros.twin import topics
 from athena_ros.twin.topics import QosKind, TopicSpec
 
@@ -103,8 +104,6 @@ __all__ = [
 
 #: rosbag2 metadata format version written (Jazzy).
 BAG_VERSION = 9
-#: Nanoseconds per second (time stamps in bags are integer ns).
-NS = 1_000_000_000
 _ROS2_MSG_SEPARATOR = "=" * 80 + "\n"
 #: rclpy's "infinite" QoS duration as rosbag2 writes it.
 _INFINITE = QosTime(sec=9223372036, nsec=854775807)

@@ -38,9 +38,7 @@ import athena_ros.depth as depth
 from athena_ros.errors import ConvergenceError, PulledOutError
 from athena_ros.model import kernel
 from athena_ros.model.engine import Engine, Event, Snapshot, SurfaceCommand
-
-#: Nanoseconds per second (stamps are integer ns of the ROS clock).
-NS = 1_000_000_000
+from athena_ros.model.si import NS as NS  # stamps are integer ns; callers take it from here too
 
 #: An output time counts as reached when the model is within this fraction of the step before it
 #: (t ≥ t_out − CADENCE_TOLERANCE·dt): model times are sums of steps, not exact multiples.

@@ -40,15 +40,16 @@ import time
 from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from athena_ros import bag as bags
 from athena_ros.cliutil import OneLineParser, bounded_float
 from athena_ros.errors import InputError
+from athena_ros.model.si import NS
 from athena_ros.twin import topics
 from athena_ros.twin.topics import QosKind
 
-NS = bags.NS
+if TYPE_CHECKING:  # the bag module (mcap, rosbags, zstd) is imported when a bag is played, not with the CLI
+    from athena_ros import bag as bags
 
 #: Checked arguments (a NaN, infinite, zero, negative or absurd value is refused in one line, exit 2).
 RATE = bounded_float("playback rate", low=1e-3, high=1e4, unit=" × real time")
@@ -195,6 +196,8 @@ def play(bag: str | Path, options: PlayOptions, *, domain_id: int | None = None,
     if args is not None:
         check_ros_args(args)
         check_remaps(args)
+    from athena_ros import bag as bags
+
     stream = bags.iter_bag(bag, decode=False)
     known = {t: msgtype for t, (msgtype, _) in bags.bag_topics(bag).items() if wanted(t, options)}
     messages = select(stream, options)

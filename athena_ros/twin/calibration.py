@@ -80,13 +80,13 @@ import numpy as np
 from athena_ros import limits
 from athena_ros.errors import InputError
 from athena_ros.model.config import FrictionSpec, Scenario
+from athena_ros.model.si import NS
 from athena_ros.twin.diagnostics import DiagnosticEntry
 from athena_ros.twin.workers import stop_pool, worker_setup
 
 if TYPE_CHECKING:
     from athena_ros.model.engine import Engine
 
-NS = 1_000_000_000
 OK, WARN = 0, 1
 #: The factor the live calibration fits (``friction.dynamic``; μ_s follows it).
 FACTORS = ("friction.dynamic",)

@@ -55,9 +55,9 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 from athena_ros.errors import InputError
+from athena_ros.model.si import NS
 from athena_ros.twin.diagnostics import DiagnosticEntry
 
-NS = 1_000_000_000
 OK, WARN = 0, 1
 
 #: The compared signals: name → (measured topic, unit, threshold field of :class:`ResidualSettings`).
