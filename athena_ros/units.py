@@ -38,15 +38,29 @@ import functools
 import math
 import os
 import re
+import sys
 from collections.abc import Mapping
 from types import MappingProxyType
 from typing import Any, Final, NamedTuple, TypeVar
 
 import numpy as np
 import numpy.typing as npt
-import pint
 
-from athena_ros.errors import UnitError
+#: pint is imported without its dask support: ``pint.compat`` imports ``dask.base`` whenever dask is
+#: installed (it is, for the ensembles), to let quantities wrap dask arrays, which athena_ros never
+#: does; that import was ~0.1 s of every start of ``athena`` and of the node (issue 9's cold start).
+#: A ``None`` in ``sys.modules`` makes pint see no dask; it is taken out again at once, so dask itself
+#: imports as usual afterwards (test_units checks both).  Not done when either is imported already.
+_PINT_WITHOUT_DASK = "pint" not in sys.modules and "dask" not in sys.modules
+if _PINT_WITHOUT_DASK:
+    sys.modules["dask"] = None  # type: ignore[assignment]
+try:
+    import pint
+finally:
+    if _PINT_WITHOUT_DASK:
+        del sys.modules["dask"]
+
+from athena_ros.errors import UnitError  # noqa: E402  (after pint's import above)
 
 #: Where pint keeps its parsed unit definitions between runs (platformdirs' user cache, e.g.
 #: ~/.cache/pint): parsing them is ~0.4 s of every start of ``athena`` (issue 9's cold-start target),

@@ -265,3 +265,19 @@ def test_a_pint_cache_that_cannot_be_used_gives_the_same_registry(tmp_path, monk
     registry = units._registry()
     assert registry.Quantity(1.0, "ft").to("m").magnitude == pytest.approx(0.3048, rel=1e-15)
     assert registry.Quantity(1.0, "lbf").to("N").magnitude == pytest.approx(4.4482216152605, rel=1e-12)
+
+
+def test_pint_comes_without_dask_and_dask_still_imports() -> None:
+    """units imports pint without its dask support (units._PINT_WITHOUT_DASK: 0.1 s of every start); dask itself,
+    which the ensembles use, imports as usual afterwards.  In a fresh interpreter: the suite's has both loaded."""
+    import subprocess
+    import sys
+
+    code = ("import sys, athena_ros.units as u, pint.compat\n"
+            "assert u._PINT_WITHOUT_DASK and not pint.compat.HAS_DASK and 'dask' not in sys.modules\n"
+            "assert abs(u.parse_quantity('10000 ft', u.Dimension.LENGTH, where='x') - 3048.0) < 1e-9\n"
+            "import dask.base\n"
+            "print(dask.base.__name__)\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "dask.base"
